@@ -1,0 +1,1 @@
+"""Analysis of logged runs (not systems): equilibrium conditions, metrics, storage function, plots."""

@@ -1,0 +1,72 @@
+"""The equilibrium conditions of section "Controller for stable pinching", over a logged run.
+
+(1) t1t2 parallel to c1c2; (2) contact forces of magnitude f_d; (3) psi = beta_psi, phi = beta_phi
+with sin(beta_psi) = t_yi . t1t2 and sin(beta_phi) = (-1)^(i+1) t_xi . t1t2.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from pinch_drake.hand import NUM_JOINTS, make_finger_plant, tip_frames
+
+
+def tip_positions(finger_state: np.ndarray) -> np.ndarray:
+    """Tip-centre positions (6 x T, [p_t1; p_t2]) from logged [q1; q2; v1; v2] (16 x T)."""
+    plant, instances = make_finger_plant()
+    frames = tip_frames(plant, instances)
+    context = plant.CreateDefaultContext()
+    out = np.empty((6, finger_state.shape[1]))
+    for k in range(finger_state.shape[1]):
+        plant.SetPositions(context, finger_state[:NUM_JOINTS, k])
+        out[:3, k] = frames[0].CalcPoseInWorld(context).translation()
+        out[3:, k] = frames[1].CalcPoseInWorld(context).translation()
+    return out
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    return x / np.linalg.norm(x, axis=0, keepdims=True)
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle between the lines spanned by columns of a and b (0..90 deg)."""
+    c = np.abs(np.sum(_unit(a) * _unit(b), axis=0))
+    return np.degrees(np.arccos(np.clip(c, 0.0, 1.0)))
+
+
+@dc.dataclass
+class EquilibriumSeries:
+    """Each condition as a time series (length T)."""
+
+    parallel_angle_deg: np.ndarray
+    grasp_force: np.ndarray  # 2 x T, |f_i| from the contact results
+    force_error_rel: np.ndarray
+    beta_residual_psi_deg: np.ndarray
+    beta_residual_phi_deg: np.ndarray
+
+
+def equilibrium_series(signals: dict, f_d: float) -> EquilibriumSeries:
+    """Evaluates the three conditions on logged signals of a closed-loop run."""
+    p_t = tip_positions(signals["finger_state"])
+    t1t2 = _unit(p_t[3:] - p_t[:3])
+    c = signals["contact_points"]
+    parallel = _angle_deg(t1t2, c[3:] - c[:3])
+    f = signals["contact_forces"]
+    force = np.vstack([np.linalg.norm(f[:3], axis=0), np.linalg.norm(f[3:], axis=0)])
+    force_error = np.max(np.abs(force - f_d), axis=0) / f_d
+    frames = signals["contact_frames"]
+    t_x = (frames[0:3], frames[6:9])
+    t_y = (frames[3:6], frames[9:12])
+    phi1, phi2, psi1, psi2 = signals["rolling_angles"]
+    psi, phi = psi1 - psi2, phi2 - phi1  # eq. (psiall)
+    res_psi = np.zeros_like(psi)
+    res_phi = np.zeros_like(phi)
+    for i, sign in ((0, 1.0), (1, -1.0)):  # (-1)^(i+1) for fingers 1 and 2
+        beta_psi = np.arcsin(np.clip(np.sum(t_y[i] * t1t2, axis=0), -1, 1))
+        beta_phi = np.arcsin(np.clip(sign * np.sum(t_x[i] * t1t2, axis=0), -1, 1))
+        res_psi = np.maximum(res_psi, np.abs(psi - beta_psi))
+        res_phi = np.maximum(res_phi, np.abs(phi - beta_phi))
+    return EquilibriumSeries(parallel, force, force_error, np.degrees(res_psi),
+                             np.degrees(res_phi))

@@ -1,0 +1,38 @@
+"""The contact-frame convention of DESIGN.md, in one place.
+
+Contact frame i is (t_x, t_y, n_z), right-handed, n_z pointing from the fingertip centre into the
+object, so the contact point is p_t + r n_z. t_y is the hand's y axis projected on the contact
+tangent plane, so both fingers' t_y point the same way (t_y1 ~ t_y2) and, at an antipodal grasp
+along x, t_x1 ~ -t_x2. The port layout is the 12-vector [t_x1, t_y1, t_x2, t_y2] in the hand frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+HAND_Y = np.array([0.0, 1.0, 0.0])
+
+
+def tangents_from_normal(n_z: np.ndarray, y_ref: np.ndarray = HAND_Y) -> tuple[np.ndarray, np.ndarray]:
+    """(t_x, t_y) completing the inward normal n_z to a right-handed frame."""
+    n_z = n_z / np.linalg.norm(n_z)
+    t_y = y_ref - np.dot(y_ref, n_z) * n_z
+    norm = np.linalg.norm(t_y)
+    if norm < 1e-6:
+        raise ValueError("contact normal is parallel to the hand's y axis: t_y is undefined")
+    t_y = t_y / norm
+    return np.cross(t_y, n_z), t_y
+
+
+def pack(t_x1, t_y1, t_x2, t_y2) -> np.ndarray:
+    return np.concatenate([t_x1, t_y1, t_x2, t_y2])
+
+
+def unpack(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(t_x1, t_y1, t_x2, t_y2) from the 12-vector."""
+    return frames[0:3], frames[3:6], frames[6:9], frames[9:12]
+
+
+def normal(t_x: np.ndarray, t_y: np.ndarray) -> np.ndarray:
+    """n_z = t_x x t_y."""
+    return np.cross(t_x, t_y)

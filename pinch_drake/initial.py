@@ -1,0 +1,58 @@
+"""The initial grasp: tip targets moved onto the object surface, then inverse kinematics."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from pinch_drake.hand import JOINTS_PER_FINGER, NOMINAL_FINGER_Q, TIP_RADIUS
+from pinch_drake.scenario import Scenario, ScenarioError
+
+IK_TOLERANCE = 1e-5  # m
+
+
+def tip_targets_in_contact(scenario: Scenario, query_object, object_geometry) -> list[np.ndarray]:
+    """Moves each ``initial.tip`` target along the object's closest-point normal so that the tip
+    sphere penetrates the object by ``initial.penetration``."""
+    depth = scenario.initial.penetration
+    targets = []
+    for target in (scenario.initial.tip1, scenario.initial.tip2):
+        (closest,) = [d for d in query_object.ComputeSignedDistanceToPoint(np.asarray(target))
+                      if d.id_G == object_geometry]
+        p_WN = query_object.GetPoseInWorld(object_geometry) @ closest.p_GN
+        targets.append(p_WN + (TIP_RADIUS - depth) * closest.grad_W)
+    return targets
+
+
+def solve_finger_ik(finger_plant, tip_frames, targets) -> np.ndarray:
+    """Joint angles q = [q1; q2] that put the tip centres at the targets (hand frame).
+
+    Each finger's 4 joints reach a 3-D target; the one redundant direction is resolved by staying
+    close to a nominal curled posture. Raises ScenarioError for an unreachable target.
+    """
+    context = finger_plant.CreateDefaultContext()
+    lower = finger_plant.GetPositionLowerLimits()
+    upper = finger_plant.GetPositionUpperLimits()
+    q = np.tile(NOMINAL_FINGER_Q, 2)
+    for i, (frame, target) in enumerate(zip(tip_frames, targets)):
+        rows = slice(i * JOINTS_PER_FINGER, (i + 1) * JOINTS_PER_FINGER)
+
+        def residual(q_i, rows=rows, frame=frame, target=target):
+            q_all = q.copy()
+            q_all[rows] = q_i
+            finger_plant.SetPositions(context, q_all)
+            p = frame.CalcPoseInWorld(context).translation()
+            return np.concatenate([p - target, 1e-3 * (q_i - NOMINAL_FINGER_Q)])
+
+        solution = least_squares(residual, NOMINAL_FINGER_Q, bounds=(lower[rows], upper[rows]),
+                                 xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        # Drop the posture term and polish the position alone from the regularised solution.
+        polish = least_squares(lambda q_i: residual(q_i)[:3], solution.x,
+                               bounds=(lower[rows], upper[rows]), xtol=1e-14, ftol=1e-14)
+        error = np.linalg.norm(residual(polish.x)[:3])
+        if error > IK_TOLERANCE:
+            raise ScenarioError(
+                f"initial.tip{i + 1}: target {np.round(target, 4).tolist()} m is unreachable "
+                f"(closest reach {1e3 * error:.1f} mm away)")
+        q[rows] = polish.x
+    return q

@@ -1,0 +1,164 @@
+"""Typed scenario files: one YAML file per runnable diagram.
+
+Scenarios are dataclasses loaded with Drake's ``yaml_load_typed``, so an unknown key is an error that
+names the key. Units are SI and radians, except fields whose name says otherwise (``*_deg``).
+"""
+
+import dataclasses as dc
+import math
+import typing
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+
+from pinch_drake.resources import ResourceError, diagram_path
+
+OBJECT_SHAPES = ("cube", "trapezoid", "sphere")
+STATION_CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar")
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; the message names the file and the field."""
+
+
+@dc.dataclass
+class ObjectConfig:
+    """The grasped object: one of the paper's three (Fig. sys00), placed in the hand base frame."""
+
+    shape: str = "cube"
+    position: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_deg: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dc.dataclass
+class ControllerConfig:
+    """Parameters of eq. (control): f_d [N], K_v [N m s/rad per joint], r [m], period [s]."""
+
+    f_d: float = 4.0
+    K_v: typing.List[float] = dc.field(default_factory=lambda: [0.07] * 4)
+    r: float = 0.015
+    control_period: float = 0.001
+
+
+@dc.dataclass
+class ContactConfig:
+    """Compliant hydroelastic contact between the soft tips and the rigid object.
+
+    ``tip_modulus`` [Pa] is the hydroelastic modulus of the tactile tips; ``dissipation`` [s/m] the
+    Hunt-Crossley dissipation; ``relaxation_time`` [s] SAP's linear dissipation; ``friction`` the
+    Coulomb coefficient (static = dynamic); ``resolution_hint`` [m] the tip mesh size.
+    """
+
+    tip_modulus: float = 2.0e6
+    dissipation: float = 5.0
+    relaxation_time: float = 0.01
+    friction: float = 1.0
+    resolution_hint: float = 0.002
+
+
+@dc.dataclass
+class InitialConfig:
+    """The initial grasp: tip-centre targets in the hand base frame [m], solved by IK.
+
+    Each target is first moved onto the object so that the tip sphere penetrates the object by
+    ``penetration`` [m] along the closest-point normal: the simulation starts in contact.
+    Alternatively ``q`` gives all 8 joint angles [rad] (finger 1 first) and skips the IK.
+    """
+
+    tip1: typing.List[float] = dc.field(default_factory=lambda: [-0.04, 0.0, 0.0])
+    tip2: typing.List[float] = dc.field(default_factory=lambda: [0.04, 0.0, 0.0])
+    penetration: float = 0.0005
+    q: typing.Optional[typing.List[float]] = None
+
+
+@dc.dataclass
+class ConvergenceCriteria:
+    """When a run counts as converged (issue #2's acceptance thresholds)."""
+
+    force_error_rel: float = 0.02
+    parallel_angle_deg: float = 0.5
+    joint_speed: float = 1e-3
+    object_linear_speed: float = 1e-3
+    object_angular_speed: float = 1e-2
+    beta_residual_deg: float = 0.5
+
+
+@dc.dataclass
+class Scenario:
+    name: str = "sim_cube"
+    object: ObjectConfig = dc.field(default_factory=ObjectConfig)
+    controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
+    plant: MultibodyPlantConfig = dc.field(
+        default_factory=lambda: MultibodyPlantConfig(
+            time_step=0.001, discrete_contact_approximation="lagged", stiction_tolerance=1e-5
+        )
+    )
+    contact: ContactConfig = dc.field(default_factory=ContactConfig)
+    initial: InitialConfig = dc.field(default_factory=InitialConfig)
+    convergence: ConvergenceCriteria = dc.field(default_factory=ConvergenceCriteria)
+    duration: float = 30.0
+    gravity: bool = False
+    seed: int = 0
+
+
+def load_scenario(path_or_name) -> Scenario:
+    """Loads and validates a scenario from a file path or a bundled name such as ``sim_cube``."""
+    path = Path(path_or_name)
+    if not path.exists():
+        try:
+            path = diagram_path(str(path_or_name))
+        except ResourceError as e:
+            raise ScenarioError(str(e)) from None
+    try:
+        scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=Scenario())
+    except RuntimeError as e:
+        raise ScenarioError(f"{path}: {_first_line(e)}") from None
+    validate(scenario, where=str(path))
+    return scenario
+
+
+def validate(scenario: Scenario, where: str = "scenario") -> None:
+    """Raises ScenarioError naming the first field whose value cannot be simulated."""
+
+    def check(ok: bool, field: str, message: str) -> None:
+        if not ok:
+            raise ScenarioError(f"{where}: {field}: {message}")
+
+    c = scenario.controller
+    check(_finite_positive(c.f_d), "controller.f_d", f"must be a positive force in N, got {c.f_d}")
+    check(len(c.K_v) == 4, "controller.K_v", f"needs 4 per-joint gains, got {len(c.K_v)}")
+    check(all(math.isfinite(k) and k >= 0 for k in c.K_v), "controller.K_v",
+          f"damping gains must be >= 0, got {c.K_v}")
+    check(_finite_positive(c.r), "controller.r", f"must be a positive radius in m, got {c.r}")
+    check(_finite_positive(c.control_period), "controller.control_period", "must be > 0 s")
+    check(scenario.object.shape in OBJECT_SHAPES, "object.shape",
+          f"unknown shape '{scenario.object.shape}' (choose from {', '.join(OBJECT_SHAPES)})")
+    check(len(scenario.object.position) == 3, "object.position", "needs 3 numbers")
+    check(len(scenario.object.rpy_deg) == 3, "object.rpy_deg", "needs 3 numbers")
+    p = scenario.plant
+    check(_finite_positive(p.time_step), "plant.time_step", "must be > 0 (a discrete plant)")
+    check(p.discrete_contact_approximation in STATION_CONTACT_APPROXIMATIONS,
+          "plant.discrete_contact_approximation",
+          f"'{p.discrete_contact_approximation}' (choose from "
+          f"{', '.join(STATION_CONTACT_APPROXIMATIONS)})")
+    k = scenario.contact
+    check(_finite_positive(k.tip_modulus), "contact.tip_modulus", "must be > 0 Pa")
+    check(math.isfinite(k.dissipation) and k.dissipation >= 0, "contact.dissipation",
+          f"damping must be >= 0, got {k.dissipation}")
+    check(math.isfinite(k.relaxation_time) and k.relaxation_time >= 0, "contact.relaxation_time",
+          f"must be >= 0, got {k.relaxation_time}")
+    check(math.isfinite(k.friction) and k.friction >= 0, "contact.friction", "must be >= 0")
+    check(_finite_positive(k.resolution_hint), "contact.resolution_hint", "must be > 0 m")
+    i = scenario.initial
+    check(len(i.tip1) == 3 and len(i.tip2) == 3, "initial.tip1/tip2", "need 3 numbers each")
+    check(i.q is None or len(i.q) == 8, "initial.q", "needs 8 joint angles (finger 1 first)")
+    check(_finite_positive(scenario.duration), "duration", "must be > 0 s")
+
+
+def _finite_positive(x: float) -> bool:
+    return math.isfinite(x) and x > 0
+
+
+def _first_line(e: Exception) -> str:
+    return str(e).strip().splitlines()[0]

@@ -1,0 +1,119 @@
+"""Running a closed-loop diagram: initial conditions, divergence checks, logs."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import sys
+import time
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Diagram, EventStatus
+
+from pinch_drake.diagram import LOGGED, build_closed_loop
+from pinch_drake.hand import JOINTS_PER_FINGER
+from pinch_drake.initial import solve_finger_ik, tip_targets_in_contact
+from pinch_drake.scenario import Scenario
+
+
+class SimulationError(RuntimeError):
+    """The simulation diverged or left the conditions the controller is defined for."""
+
+
+@dc.dataclass
+class SimulationLog:
+    """Logged signals (each n x T) at times ``t``, plus how long the run took."""
+
+    scenario: Scenario
+    t: np.ndarray
+    signals: dict[str, np.ndarray]
+    wall_time_s: float
+
+
+def set_initial_conditions(diagram: Diagram, context, scenario: Scenario) -> np.ndarray:
+    """Puts the fingers in the scenario's initial grasp; returns q = [q1; q2]."""
+    station = diagram.GetSubsystemByName("station")
+    plant = station.GetSubsystemByName("plant")
+    controller = diagram.GetSubsystemByName("controller")
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    if scenario.initial.q is not None:
+        q = np.asarray(scenario.initial.q, dtype=float)
+    else:
+        station_context = station.GetMyContextFromRoot(context)
+        query = station.GetOutputPort("query_object").Eval(station_context)
+        object_body = plant.GetBodyByName("object")
+        (object_geometry,) = plant.GetCollisionGeometriesForBody(object_body)
+        targets = tip_targets_in_contact(scenario, query, object_geometry)
+        q = solve_finger_ik(controller.plant, controller.tip_frames, targets)
+    for k, name in enumerate(("finger1", "finger2")):
+        instance = plant.GetModelInstanceByName(name)
+        plant.SetPositions(plant_context, instance,
+                           q[k * JOINTS_PER_FINGER:(k + 1) * JOINTS_PER_FINGER])
+    return q
+
+
+def _finite_state_monitor(diagram: Diagram):
+    plant = diagram.GetSubsystemByName("station").GetSubsystemByName("plant")
+
+    def monitor(context):
+        x = plant.GetMyContextFromRoot(context).get_discrete_state_vector().value()
+        if not np.all(np.isfinite(x)):
+            return EventStatus.Failed(plant, "non-finite plant state")
+        return EventStatus.Succeeded()
+
+    return monitor
+
+
+def simulate(scenario: Scenario, duration: float | None = None, meshcat: Meshcat | None = None,
+             progress: bool | None = None) -> SimulationLog:
+    """Builds the closed loop for the scenario, runs it, and returns the logs."""
+    duration = scenario.duration if duration is None else duration
+    diagram = build_closed_loop(scenario, meshcat=meshcat)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    set_initial_conditions(diagram, context, scenario)
+    simulator.set_monitor(_finite_state_monitor(diagram))
+    simulator.Initialize()
+    if meshcat is not None:
+        meshcat.StartRecording(set_visualizations_while_recording=True)
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = _progress_bar(duration, show)
+    start = time.perf_counter()
+    steps = max(1, int(np.ceil(duration / 0.1)))
+    try:
+        for k in range(1, steps + 1):
+            simulator.AdvanceTo(min(duration, k * 0.1))
+            bar.update(simulator.get_context().get_time() - bar.n)
+    except RuntimeError as e:
+        raise SimulationError(
+            f"simulation diverged at t = {context.get_time():.3f} s: {str(e).splitlines()[0]}"
+        ) from None
+    finally:
+        bar.close()
+    wall = time.perf_counter() - start
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+    return SimulationLog(scenario, *_collect(diagram, context), wall_time_s=wall)
+
+
+def _collect(diagram: Diagram, context):
+    signals = {}
+    t = None
+    for name in LOGGED:
+        log = diagram.GetSubsystemByName(f"log.{name}").FindLog(context)
+        t = log.sample_times().copy()
+        signals[name] = log.data().copy()
+    plant = diagram.GetSubsystemByName("station").GetSubsystemByName("plant")
+    body = plant.GetBodyByName("object")
+    v0 = plant.num_positions() + body.floating_velocities_start_in_v()
+    signals["object_velocity"] = signals["plant_state"][v0:v0 + 6]  # [w; v] in the hand frame
+    return t, signals
+
+
+def _progress_bar(duration: float, show: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=duration, unit="sim s", disable=not show,
+                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")

@@ -1,0 +1,17 @@
+"""Stations: the world the controller acts on, behind one set of port names (DESIGN.md)."""
+
+from __future__ import annotations
+
+from pydrake.systems.framework import Diagram
+
+from pinch_drake.scenario import Scenario
+from pinch_drake.station.sim import make_sim_station
+
+STATION_KINDS = ("sim",)
+
+
+def make_station(scenario: Scenario, kind: str = "sim") -> Diagram:
+    """Builds the station of the given kind for the scenario."""
+    if kind == "sim":
+        return make_sim_station(scenario)
+    raise ValueError(f"unknown station kind '{kind}' (available: {', '.join(STATION_KINDS)})")

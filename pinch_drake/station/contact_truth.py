@@ -1,0 +1,99 @@
+"""Ground-truth contact state of the sim station, read from SceneGraph and the contact results.
+
+This is a cheat system: nothing that must also run on hardware may read it. Its
+``contact_frames`` output follows the same contract as the tactile estimator that replaces it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import QueryObject
+from pydrake.multibody.plant import ContactResults
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from pinch_drake import contact_frames
+
+
+class ContactTruth(LeafSystem):
+    """Contact frames, points, forces and distances of the two fingertips on the object.
+
+    Input ports: ``query_object``, ``contact_results``. Output ports (finger 1 first, hand frame):
+    ``contact_frames`` [t_x1, t_y1, t_x2, t_y2], with n_z the closest-point normal from the tip
+    centre into the object; ``contact_forces`` [f_1; f_2], the total force each tip applies to the
+    object; ``contact_points`` [c_1; c_2], the force-weighted centroid of each contact patch (the
+    closest point on the object when a tip is not touching); ``signed_distance`` [d_1, d_2].
+    """
+
+    def __init__(self, tip_geometries, object_geometry):
+        super().__init__()
+        self._tips = tuple(tip_geometries)
+        self._object = object_geometry
+        self._query = self.DeclareAbstractInputPort(
+            "query_object", AbstractValue.Make(QueryObject()))
+        self._results = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults()))
+        query_only = {self._query.ticket()}
+        self.DeclareVectorOutputPort("contact_frames", 12, self._calc_frames, query_only)
+        self.DeclareVectorOutputPort("signed_distance", 2, self._calc_distance, query_only)
+        self.DeclareVectorOutputPort("contact_forces", 6, self._calc_forces,
+                                     {self._results.ticket()})
+        self.DeclareVectorOutputPort("contact_points", 6, self._calc_points,
+                                     {self._query.ticket(), self._results.ticket()})
+
+    def _closest(self, context):
+        """(n_z, distance, closest point on the object) per tip, from signed distance queries."""
+        query = self._query.Eval(context)
+        out = []
+        for tip in self._tips:
+            pair = query.ComputeSignedDistancePairClosestPoints(tip, self._object)
+            # nhat_BA_W points out of B towards A; n_z points from the tip into the object.
+            n_z = -pair.nhat_BA_W if pair.id_A == tip else pair.nhat_BA_W
+            X_WO = query.GetPoseInWorld(self._object)
+            p_object = pair.p_BCb if pair.id_B == self._object else pair.p_ACa
+            out.append((n_z, pair.distance, X_WO @ p_object))
+        return out
+
+    def _calc_frames(self, context, output: BasicVector) -> None:
+        frames = [contact_frames.tangents_from_normal(n_z) for n_z, _, _ in self._closest(context)]
+        output.SetFromVector(contact_frames.pack(*frames[0], *frames[1]))
+
+    def _calc_distance(self, context, output: BasicVector) -> None:
+        output.SetFromVector([d for _, d, _ in self._closest(context)])
+
+    def _patches(self, context):
+        """Per tip: (total force on the object, force-weighted sum of points, force weight)."""
+        results = self._results.Eval(context)
+        force = [np.zeros(3), np.zeros(3)]
+        point_sum = [np.zeros(3), np.zeros(3)]
+        weight = [0.0, 0.0]
+
+        def add(id_on, id_other, f_on_object_body, point):
+            for i, tip in enumerate(self._tips):
+                if {id_on, id_other} == {tip, self._object}:
+                    f = f_on_object_body if id_on == self._object else -f_on_object_body
+                    force[i] += f
+                    point_sum[i] += np.linalg.norm(f) * point
+                    weight[i] += np.linalg.norm(f)
+
+        for k in range(results.num_hydroelastic_contacts()):
+            info = results.hydroelastic_contact_info(k)
+            surface = info.contact_surface()
+            # F_Ac_W acts on the body of geometry M, at the centroid of the contact surface.
+            add(surface.id_M(), surface.id_N(), info.F_Ac_W().translational(), surface.centroid())
+        for k in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(k)
+            pair = info.point_pair()
+            # contact_force() acts on the body of geometry B.
+            add(pair.id_B, pair.id_A, info.contact_force(), info.contact_point())
+        return force, point_sum, weight
+
+    def _calc_forces(self, context, output: BasicVector) -> None:
+        force, _, _ = self._patches(context)
+        output.SetFromVector(np.concatenate(force))
+
+    def _calc_points(self, context, output: BasicVector) -> None:
+        _, point_sum, weight = self._patches(context)
+        closest = self._closest(context)
+        points = [point_sum[i] / weight[i] if weight[i] > 0 else closest[i][2] for i in range(2)]
+        output.SetFromVector(np.concatenate(points))

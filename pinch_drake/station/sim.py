@@ -1,0 +1,101 @@
+"""Station 1: the fingers and the object in a MultibodyPlant with compliant hydroelastic contact."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMaterial,
+                              AddRigidHydroelasticProperties, ProximityProperties, Role,
+                              RoleAssign)
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import MatrixGain
+
+from pinch_drake.hand import (add_fingers, finger_actuation_selector, finger_state_selector)
+from pinch_drake.resources import model_path
+from pinch_drake.scenario import ContactConfig, Scenario
+from pinch_drake.station.contact_truth import ContactTruth
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+def object_pose(scenario: Scenario) -> RigidTransform:
+    """The object's initial pose in the hand frame, from ``object.position`` and ``rpy_deg``."""
+    rpy = RollPitchYaw(np.radians(scenario.object.rpy_deg))
+    return RigidTransform(rpy, scenario.object.position)
+
+
+def _contact_properties(contact: ContactConfig, compliant: bool) -> ProximityProperties:
+    props = ProximityProperties()
+    friction = CoulombFriction(contact.friction, contact.friction)
+    AddContactMaterial(dissipation=contact.dissipation, friction=friction, properties=props)
+    props.AddProperty("material", "relaxation_time", contact.relaxation_time)
+    if compliant:
+        AddCompliantHydroelasticProperties(contact.resolution_hint, contact.tip_modulus, props)
+    else:
+        AddRigidHydroelasticProperties(contact.resolution_hint, props)
+    return props
+
+
+def _set_collision_properties(plant, scene_graph, body, props) -> list:
+    geometries = plant.GetCollisionGeometriesForBody(body)
+    for geometry in geometries:
+        scene_graph.AssignRole(plant.get_source_id(), geometry, props, RoleAssign.kReplace)
+    return geometries
+
+
+def add_hand_and_object(builder: DiagramBuilder, scenario: Scenario):
+    """Adds the plant with both fingers (soft tips) and the rigid object; returns handles."""
+    plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
+    plant.set_name("plant")
+    fingers = add_fingers(plant)
+    shape = scenario.object.shape
+    (obj,) = Parser(plant).AddModels(str(model_path(f"sdf/{shape}.sdf")))
+    plant.mutable_gravity_field().set_gravity_vector(GRAVITY if scenario.gravity else np.zeros(3))
+    tip_props = _contact_properties(scenario.contact, compliant=True)
+    tips = [_set_collision_properties(plant, scene_graph, plant.GetBodyByName("link3", f),
+                                      tip_props)[0] for f in fingers]
+    object_body = plant.GetBodyByName("object", obj)
+    (object_geometry,) = _set_collision_properties(
+        plant, scene_graph, object_body, _contact_properties(scenario.contact, compliant=False))
+    plant.Finalize()
+    plant.SetDefaultFloatingBaseBodyPose(object_body, object_pose(scenario))
+    return plant, scene_graph, fingers, obj, tips, object_geometry
+
+
+def make_sim_station(scenario: Scenario) -> Diagram:
+    """The sim station: exported ports ``fingers.*`` (shared with every station) and cheat ports.
+
+    ``fingers.state_measured`` [q1; q2; v1; v2], ``fingers.torque_commanded`` [u1; u2] (input),
+    ``fingers.torque_measured``; cheats: ``contact_truth.contact_frames``, ``.contact_forces``,
+    ``.contact_points``, ``.signed_distance``, ``plant_state``, ``contact_results``,
+    ``query_object``.
+    """
+    builder = DiagramBuilder()
+    plant, scene_graph, fingers, _, tips, object_geometry = add_hand_and_object(builder, scenario)
+
+    state = builder.AddNamedSystem("finger_state_selector",
+                                   MatrixGain(finger_state_selector(plant, fingers)))
+    builder.Connect(plant.get_state_output_port(), state.get_input_port())
+    builder.ExportOutput(state.get_output_port(), "fingers.state_measured")
+
+    B = finger_actuation_selector(plant, fingers)
+    torque_in = builder.AddNamedSystem("finger_torque_selector", MatrixGain(B))
+    builder.Connect(torque_in.get_output_port(), plant.get_actuation_input_port())
+    builder.ExportInput(torque_in.get_input_port(), "fingers.torque_commanded")
+    torque_out = builder.AddNamedSystem("finger_torque_measured", MatrixGain(B.T))
+    builder.Connect(plant.get_net_actuation_output_port(), torque_out.get_input_port())
+    builder.ExportOutput(torque_out.get_output_port(), "fingers.torque_measured")
+
+    truth = builder.AddNamedSystem("contact_truth", ContactTruth(tips, object_geometry))
+    builder.Connect(scene_graph.get_query_output_port(), truth.GetInputPort("query_object"))
+    builder.Connect(plant.get_contact_results_output_port(), truth.GetInputPort("contact_results"))
+    for name in ("contact_frames", "contact_forces", "contact_points", "signed_distance"):
+        builder.ExportOutput(truth.GetOutputPort(name), f"contact_truth.{name}")
+    builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+    builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+    station = builder.Build()
+    station.set_name("station")
+    return station
