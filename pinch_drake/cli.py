@@ -27,6 +27,9 @@ def write_atomically(path: str, write) -> None:
         raise UserError(f"{path}: folder {target.parent} does not exist")
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=target.suffix)
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes the file private; give it a normal file's mode
     try:
         write(tmp)
         os.replace(tmp, target)

@@ -8,20 +8,28 @@ along x, t_x1 ~ -t_x2. The port layout is the 12-vector [t_x1, t_y1, t_x2, t_y2]
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 HAND_Y = np.array([0.0, 1.0, 0.0])
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (np.cross costs ten times more on one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def tangents_from_normal(n_z: np.ndarray, y_ref: np.ndarray = HAND_Y) -> tuple[np.ndarray, np.ndarray]:
     """(t_x, t_y) completing the inward normal n_z to a right-handed frame."""
-    n_z = n_z / np.linalg.norm(n_z)
-    t_y = y_ref - np.dot(y_ref, n_z) * n_z
-    norm = np.linalg.norm(t_y)
+    n_z = n_z / math.sqrt(n_z @ n_z)
+    t_y = y_ref - (y_ref @ n_z) * n_z
+    norm = math.sqrt(t_y @ t_y)
     if norm < 1e-6:
         raise ValueError("contact normal is parallel to the hand's y axis: t_y is undefined")
     t_y = t_y / norm
-    return np.cross(t_y, n_z), t_y
+    return cross(t_y, n_z), t_y
 
 
 def pack(t_x1, t_y1, t_x2, t_y2) -> np.ndarray:
@@ -35,4 +43,4 @@ def unpack(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
 
 def normal(t_x: np.ndarray, t_y: np.ndarray) -> np.ndarray:
     """n_z = t_x x t_y."""
-    return np.cross(t_x, t_y)
+    return cross(t_x, t_y)

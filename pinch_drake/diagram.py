@@ -70,5 +70,10 @@ def add_meshcat(builder: DiagramBuilder, station, meshcat: Meshcat) -> None:
 
 
 def frame_camera(meshcat: Meshcat) -> None:
-    """Looks at the object from the front-right, close enough that the hand fills the view."""
-    meshcat.SetCameraPose(camera_in_world=[0.12, -0.22, 0.10], target_in_world=[0.0, 0.0, -0.02])
+    """Looks at the grasp from the front-right, close enough that the hand fills the view.
+
+    The target is midway between the object (origin) and the finger bases (z = -0.085 m); at
+    0.18 m from it the 0.2 m-wide hand spans about half of an 800 x 600 view
+    (tests/test_meshcat.py checks this in a browser).
+    """
+    meshcat.SetCameraPose(camera_in_world=[0.075, -0.14, 0.05], target_in_world=[0.0, 0.0, -0.035])

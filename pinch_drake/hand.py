@@ -20,11 +20,11 @@ JOINTS_PER_FINGER = 4
 NUM_JOINTS = 2 * JOINTS_PER_FINGER
 TIP_RADIUS = 0.015
 FINGER_MOUNTS = (
-    RigidTransform(RotationMatrix(), [-0.065, 0.0, -0.085]),
-    RigidTransform(RotationMatrix.MakeZRotation(np.pi), [0.065, 0.0, -0.085]),
+    RigidTransform(RotationMatrix(), [-0.10, 0.0, -0.085]),
+    RigidTransform(RotationMatrix.MakeZRotation(np.pi), [0.10, 0.0, -0.085]),
 )
-# A curled posture with the distal link roughly horizontal: the IK's preferred configuration.
-NOMINAL_FINGER_Q = np.array([0.0, 0.35, 0.75, 0.45])
+# A curled posture with the distal link about horizontal: the posture the IK stays close to.
+NOMINAL_FINGER_Q = np.array([0.0, 0.0, 0.9, 0.65])
 
 
 def add_fingers(plant: MultibodyPlant) -> list:

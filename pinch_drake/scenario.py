@@ -4,11 +4,13 @@ Scenarios are dataclasses loaded with Drake's ``yaml_load_typed``, so an unknown
 names the key. Units are SI and radians, except fields whose name says otherwise (``*_deg``).
 """
 
+import copy
 import dataclasses as dc
 import math
 import typing
 from pathlib import Path
 
+import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
@@ -43,18 +45,24 @@ class ControllerConfig:
 
 @dc.dataclass
 class ContactConfig:
-    """Compliant hydroelastic contact between the soft tips and the rigid object.
+    """Compliant contact between the soft tips and the rigid object.
 
-    ``tip_modulus`` [Pa] is the hydroelastic modulus of the tactile tips; ``dissipation`` [s/m] the
-    Hunt-Crossley dissipation; ``relaxation_time`` [s] SAP's linear dissipation; ``friction`` the
-    Coulomb coefficient (static = dynamic); ``resolution_hint`` [m] the tip mesh size.
+    ``point_stiffness`` [N/m] is the tip stiffness for point contact (``plant.contact_model:
+    point``); ``tip_modulus`` [Pa] the hydroelastic modulus of the tips for hydroelastic contact;
+    ``dissipation`` [s/m] the Hunt-Crossley dissipation; ``relaxation_time`` [s] SAP's linear
+    dissipation; ``friction`` the Coulomb coefficient (static = dynamic); ``resolution_hint`` [m]
+    the tip mesh size; ``spin_friction`` [N m s] the paper's K_s about the interaction line
+    (eqs. sys1, sys2).
     """
+
+    point_stiffness: float = 2.0e4
 
     tip_modulus: float = 2.0e6
     dissipation: float = 5.0
     relaxation_time: float = 0.01
     friction: float = 1.0
     resolution_hint: float = 0.002
+    spin_friction: float = 2e-4
 
 
 @dc.dataclass
@@ -64,12 +72,16 @@ class InitialConfig:
     Each target is first moved onto the object so that the tip sphere penetrates the object by
     ``penetration`` [m] along the closest-point normal: the simulation starts in contact.
     Alternatively ``q`` gives all 8 joint angles [rad] (finger 1 first) and skips the IK.
+    With ``tip_jitter`` [m] or ``object_jitter_deg`` > 0, the tip targets and the object's roll,
+    pitch and yaw are perturbed uniformly within +-jitter, drawn from the scenario's ``seed``.
     """
 
     tip1: typing.List[float] = dc.field(default_factory=lambda: [-0.04, 0.0, 0.0])
     tip2: typing.List[float] = dc.field(default_factory=lambda: [0.04, 0.0, 0.0])
-    penetration: float = 0.0005
+    penetration: float = 0.0002
     q: typing.Optional[typing.List[float]] = None
+    tip_jitter: float = 0.0
+    object_jitter_deg: float = 0.0
 
 
 @dc.dataclass
@@ -91,8 +103,8 @@ class Scenario:
     controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
     plant: MultibodyPlantConfig = dc.field(
         default_factory=lambda: MultibodyPlantConfig(
-            time_step=0.001, discrete_contact_approximation="lagged", stiction_tolerance=1e-5
-        )
+            time_step=0.001, contact_model="point", discrete_contact_approximation="lagged",
+            stiction_tolerance=1e-5)
     )
     contact: ContactConfig = dc.field(default_factory=ContactConfig)
     initial: InitialConfig = dc.field(default_factory=InitialConfig)
@@ -143,6 +155,7 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
           f"'{p.discrete_contact_approximation}' (choose from "
           f"{', '.join(STATION_CONTACT_APPROXIMATIONS)})")
     k = scenario.contact
+    check(_finite_positive(k.point_stiffness), "contact.point_stiffness", "must be > 0 N/m")
     check(_finite_positive(k.tip_modulus), "contact.tip_modulus", "must be > 0 Pa")
     check(math.isfinite(k.dissipation) and k.dissipation >= 0, "contact.dissipation",
           f"damping must be >= 0, got {k.dissipation}")
@@ -150,10 +163,30 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
           f"must be >= 0, got {k.relaxation_time}")
     check(math.isfinite(k.friction) and k.friction >= 0, "contact.friction", "must be >= 0")
     check(_finite_positive(k.resolution_hint), "contact.resolution_hint", "must be > 0 m")
+    check(math.isfinite(k.spin_friction) and k.spin_friction >= 0, "contact.spin_friction",
+          f"damping must be >= 0, got {k.spin_friction}")
     i = scenario.initial
     check(len(i.tip1) == 3 and len(i.tip2) == 3, "initial.tip1/tip2", "need 3 numbers each")
     check(i.q is None or len(i.q) == 8, "initial.q", "needs 8 joint angles (finger 1 first)")
+    check(math.isfinite(i.penetration) and i.penetration >= 0, "initial.penetration",
+          f"must be >= 0 m, got {i.penetration}")
+    check(i.tip_jitter >= 0 and i.object_jitter_deg >= 0, "initial.tip_jitter/object_jitter_deg",
+          "must be >= 0")
     check(_finite_positive(scenario.duration), "duration", "must be > 0 s")
+
+
+def perturbed(scenario: Scenario) -> Scenario:
+    """The scenario with its initial tip targets and object pose jittered by ``seed``."""
+    i = scenario.initial
+    if i.tip_jitter == 0 and i.object_jitter_deg == 0:
+        return scenario
+    rng = np.random.default_rng(scenario.seed)
+    out = copy.deepcopy(scenario)
+    out.initial.tip1 = (np.asarray(i.tip1) + rng.uniform(-1, 1, 3) * i.tip_jitter).tolist()
+    out.initial.tip2 = (np.asarray(i.tip2) + rng.uniform(-1, 1, 3) * i.tip_jitter).tolist()
+    out.object.rpy_deg = (np.asarray(scenario.object.rpy_deg)
+                          + rng.uniform(-1, 1, 3) * i.object_jitter_deg).tolist()
+    return out
 
 
 def _finite_positive(x: float) -> bool:

@@ -14,7 +14,7 @@ from pydrake.systems.framework import Diagram, EventStatus
 from pinch_drake.diagram import LOGGED, build_closed_loop
 from pinch_drake.hand import JOINTS_PER_FINGER
 from pinch_drake.initial import solve_finger_ik, tip_targets_in_contact
-from pinch_drake.scenario import Scenario
+from pinch_drake.scenario import Scenario, perturbed
 
 
 class SimulationError(RuntimeError):
@@ -67,7 +67,8 @@ def _finite_state_monitor(diagram: Diagram):
 
 def simulate(scenario: Scenario, duration: float | None = None, meshcat: Meshcat | None = None,
              progress: bool | None = None) -> SimulationLog:
-    """Builds the closed loop for the scenario, runs it, and returns the logs."""
+    """Builds the closed loop for the scenario (jittered by its seed), runs it, returns the logs."""
+    scenario = perturbed(scenario)
     duration = scenario.duration if duration is None else duration
     diagram = build_closed_loop(scenario, meshcat=meshcat)
     simulator = Simulator(diagram)

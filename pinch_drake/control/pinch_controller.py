@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-import numpy as np
-from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem
+import math
 
-from pinch_drake import contact_frames
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
 from pinch_drake.hand import NUM_JOINTS, make_finger_plant, tip_frames
 from pinch_drake.scenario import ControllerConfig
 
@@ -18,16 +20,22 @@ def controller_torques(v, J_tips, p_tips, frames, rolling, f_d, K_v, r):
     p_tips: (p_t1, p_t2); frames: the 12-vector [t_x1, t_y1, t_x2, t_y2]; rolling: the rolling
     angles [phi1, phi2, psi1, psi2]. Returns u = [u1; u2].
     """
-    t_x1, t_y1, t_x2, t_y2 = contact_frames.unpack(frames)
     phi1, phi2, psi1, psi2 = rolling
-    sin_psi, sin_phi = np.sin(psi1 - psi2), np.sin(phi2 - phi1)  # eq. (psiall)
+    sin_psi, sin_phi = math.sin(psi1 - psi2), math.sin(phi2 - phi1)  # eq. (psiall)
     d = p_tips[1] - p_tips[0]
-    e = d / np.linalg.norm(d)
-    # Each finger's term as a spatial force [torque; force] on its tip centre, with the (-1)^i of
-    # eq. (control): i = 1 pushes along +t1t2, i = 2 along -t1t2.
-    w1 = np.concatenate([-r * f_d * (t_x1 * sin_psi - t_y1 * sin_phi), f_d * e])
-    w2 = np.concatenate([-r * f_d * (-t_x2 * sin_psi - t_y2 * sin_phi), -f_d * e])
-    return -K_v * v + J_tips[0].T @ w1 + J_tips[1].T @ w2
+    force = (f_d / math.sqrt(d @ d)) * d  # f_d t1t2
+    # (-1)^i: finger 1 pushes along +t1t2, finger 2 along -t1t2; the rolling terms are torques
+    # -r f_d [(-1)^(i+1) t_xi sin(psi) - t_yi sin(phi)] on each tip.
+    torque1 = (-r * f_d) * (sin_psi * frames[0:3] - sin_phi * frames[3:6])
+    torque2 = (-r * f_d) * (-sin_psi * frames[6:9] - sin_phi * frames[9:12])
+    J1, J2 = J_tips
+    return (-K_v * v + torque1 @ J1[:3] + force @ J1[3:] + torque2 @ J2[:3] - force @ J2[3:])
+
+
+def rolling_rates(v, J_tips, frames) -> np.ndarray:
+    """[phi1', phi2', psi1', psi2'] = [t_y1.w_t1, -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]."""
+    w1, w2 = J_tips[0][:3] @ v, J_tips[1][:3] @ v
+    return np.array([frames[3:6] @ w1, -(frames[9:12] @ w2), frames[0:3] @ w1, frames[6:9] @ w2])
 
 
 class PinchController(LeafSystem):
@@ -47,11 +55,16 @@ class PinchController(LeafSystem):
         self._f_d = config.f_d
         self._r = config.r
         self._K_v = np.tile(np.asarray(config.K_v, dtype=float), 2)
+        self._period = config.control_period
         self._state_port = self.DeclareVectorInputPort("finger_state", 2 * NUM_JOINTS)
         self._frames_port = self.DeclareVectorInputPort("contact_frames", 12)
         self._rolling = self.DeclareDiscreteState(4)
-        self.DeclarePeriodicDiscreteUpdateEvent(config.control_period, 0.0, self._integrate_rolling)
-        self._period = config.control_period
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._integrate_rolling)
+        # Tip Jacobians and positions, computed once per finger state for the output and update.
+        self._kinematics = self.DeclareCacheEntry(
+            "tip_kinematics",
+            ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_kinematics),
+            {self._state_port.ticket()})
         self.DeclareVectorOutputPort(
             "joint_torques", NUM_JOINTS, self._calc_torques,
             prerequisites_of_calc={self._state_port.ticket(), self._frames_port.ticket(),
@@ -59,29 +72,27 @@ class PinchController(LeafSystem):
         self.DeclareVectorOutputPort(
             "rolling_angles", 4, self._copy_rolling, prerequisites_of_calc={self.xd_ticket()})
 
-    def _tip_kinematics(self, x: np.ndarray):
-        self.plant.SetPositionsAndVelocities(self._plant_context, x)
+    def _calc_kinematics(self, context, value) -> None:
+        self.plant.SetPositionsAndVelocities(self._plant_context, self._state_port.Eval(context))
         world = self.plant.world_frame()
-        J = [self.plant.CalcJacobianSpatialVelocity(
-                self._plant_context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
-             for frame in self.tip_frames]
-        p = [frame.CalcPoseInWorld(self._plant_context).translation() for frame in self.tip_frames]
-        return J, p
+        J = tuple(self.plant.CalcJacobianSpatialVelocity(
+            self._plant_context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
+            for frame in self.tip_frames)
+        p = tuple(frame.CalcPoseInWorld(self._plant_context).translation()
+                  for frame in self.tip_frames)
+        value.set_value((J, p))
 
     def _calc_torques(self, context, output: BasicVector) -> None:
-        x = self._state_port.Eval(context)
-        J, p = self._tip_kinematics(x)
+        J, p = self._kinematics.Eval(context)
+        v = self._state_port.Eval(context)[NUM_JOINTS:]
         output.SetFromVector(controller_torques(
-            x[NUM_JOINTS:], J, p, self._frames_port.Eval(context),
+            v, J, p, self._frames_port.Eval(context),
             context.get_discrete_state(self._rolling).value(), self._f_d, self._K_v, self._r))
 
     def _integrate_rolling(self, context, discrete_state) -> None:
-        x = self._state_port.Eval(context)
-        J, _ = self._tip_kinematics(x)
-        v = x[NUM_JOINTS:]
-        w1, w2 = J[0][:3] @ v, J[1][:3] @ v
-        t_x1, t_y1, t_x2, t_y2 = contact_frames.unpack(self._frames_port.Eval(context))
-        rates = np.array([t_y1 @ w1, -t_y2 @ w2, t_x1 @ w1, t_x2 @ w2])
+        J, _ = self._kinematics.Eval(context)
+        v = self._state_port.Eval(context)[NUM_JOINTS:]
+        rates = rolling_rates(v, J, self._frames_port.Eval(context))
         rolling = context.get_discrete_state(self._rolling).value()
         discrete_state.set_value(self._rolling, rolling + self._period * rates)
 

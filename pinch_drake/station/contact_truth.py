@@ -10,7 +10,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.multibody.plant import ContactResults
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from pinch_drake import contact_frames
 
@@ -21,8 +21,9 @@ class ContactTruth(LeafSystem):
     Input ports: ``query_object``, ``contact_results``. Output ports (finger 1 first, hand frame):
     ``contact_frames`` [t_x1, t_y1, t_x2, t_y2], with n_z the closest-point normal from the tip
     centre into the object; ``contact_forces`` [f_1; f_2], the total force each tip applies to the
-    object; ``contact_points`` [c_1; c_2], the force-weighted centroid of each contact patch (the
-    closest point on the object when a tip is not touching); ``signed_distance`` [d_1, d_2].
+    object; ``contact_points`` [c_1; c_2], the force-weighted centroid of each tip's contact
+    patches (the closest point on the object when a tip is not touching); ``signed_distance``
+    [d_1, d_2].
     """
 
     def __init__(self, tip_geometries, object_geometry):
@@ -33,48 +34,55 @@ class ContactTruth(LeafSystem):
             "query_object", AbstractValue.Make(QueryObject()))
         self._results = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))
-        query_only = {self._query.ticket()}
-        self.DeclareVectorOutputPort("contact_frames", 12, self._calc_frames, query_only)
-        self.DeclareVectorOutputPort("signed_distance", 2, self._calc_distance, query_only)
-        self.DeclareVectorOutputPort("contact_forces", 6, self._calc_forces,
-                                     {self._results.ticket()})
-        self.DeclareVectorOutputPort("contact_points", 6, self._calc_points,
-                                     {self._query.ticket(), self._results.ticket()})
+        empty = AbstractValue.Make(()).Clone
+        self._closest = self.DeclareCacheEntry(
+            "closest_points", ValueProducer(allocate=empty, calc=self._calc_closest),
+            {self._query.ticket()})
+        self._patches = self.DeclareCacheEntry(
+            "contact_patches", ValueProducer(allocate=empty, calc=self._calc_patches),
+            {self._results.ticket()})
+        closest, patches = {self._closest.ticket()}, {self._patches.ticket()}
+        self.DeclareVectorOutputPort("contact_frames", 12, self._calc_frames, closest)
+        self.DeclareVectorOutputPort("signed_distance", 2, self._calc_distance, closest)
+        self.DeclareVectorOutputPort("contact_forces", 6, self._calc_forces, patches)
+        self.DeclareVectorOutputPort("contact_points", 6, self._calc_points, closest | patches)
 
-    def _closest(self, context):
-        """(n_z, distance, closest point on the object) per tip, from signed distance queries."""
+    def _calc_closest(self, context, value) -> None:
+        """Per tip: (n_z, signed distance, closest point on the object in the hand frame)."""
         query = self._query.Eval(context)
+        X_WO = query.GetPoseInWorld(self._object)
+        R_WO, p_WO = X_WO.rotation().matrix(), X_WO.translation()
         out = []
         for tip in self._tips:
             pair = query.ComputeSignedDistancePairClosestPoints(tip, self._object)
             # nhat_BA_W points out of B towards A; n_z points from the tip into the object.
-            n_z = -pair.nhat_BA_W if pair.id_A == tip else pair.nhat_BA_W
-            X_WO = query.GetPoseInWorld(self._object)
-            p_object = pair.p_BCb if pair.id_B == self._object else pair.p_ACa
-            out.append((n_z, pair.distance, X_WO @ p_object))
-        return out
+            if pair.id_A == tip:
+                n_z, p_object = -pair.nhat_BA_W, pair.p_BCb
+            else:
+                n_z, p_object = pair.nhat_BA_W, pair.p_ACa
+            out.append((n_z, pair.distance, R_WO @ p_object + p_WO))
+        value.set_value(tuple(out))
 
-    def _calc_frames(self, context, output: BasicVector) -> None:
-        frames = [contact_frames.tangents_from_normal(n_z) for n_z, _, _ in self._closest(context)]
-        output.SetFromVector(contact_frames.pack(*frames[0], *frames[1]))
-
-    def _calc_distance(self, context, output: BasicVector) -> None:
-        output.SetFromVector([d for _, d, _ in self._closest(context)])
-
-    def _patches(self, context):
+    def _calc_patches(self, context, value) -> None:
         """Per tip: (total force on the object, force-weighted sum of points, force weight)."""
         results = self._results.Eval(context)
+        finger_of = {tip: i for i, tip in enumerate(self._tips)}
         force = [np.zeros(3), np.zeros(3)]
         point_sum = [np.zeros(3), np.zeros(3)]
         weight = [0.0, 0.0]
 
-        def add(id_on, id_other, f_on_object_body, point):
-            for i, tip in enumerate(self._tips):
-                if {id_on, id_other} == {tip, self._object}:
-                    f = f_on_object_body if id_on == self._object else -f_on_object_body
-                    force[i] += f
-                    point_sum[i] += np.linalg.norm(f) * point
-                    weight[i] += np.linalg.norm(f)
+        def add(id_on, id_other, f_on_body, point):
+            if self._object not in (id_on, id_other):
+                return
+            tip = id_other if id_on == self._object else id_on
+            if tip not in finger_of:
+                return
+            i = finger_of[tip]
+            f = f_on_body if id_on == self._object else -f_on_body
+            w = np.linalg.norm(f)
+            force[i] += f
+            point_sum[i] += w * point
+            weight[i] += w
 
         for k in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(k)
@@ -86,14 +94,22 @@ class ContactTruth(LeafSystem):
             pair = info.point_pair()
             # contact_force() acts on the body of geometry B.
             add(pair.id_B, pair.id_A, info.contact_force(), info.contact_point())
-        return force, point_sum, weight
+        value.set_value((force, point_sum, weight))
+
+    def _calc_frames(self, context, output: BasicVector) -> None:
+        (n1, _, _), (n2, _, _) = self._closest.Eval(context)
+        output.SetFromVector(contact_frames.pack(*contact_frames.tangents_from_normal(n1),
+                                                 *contact_frames.tangents_from_normal(n2)))
+
+    def _calc_distance(self, context, output: BasicVector) -> None:
+        output.SetFromVector([d for _, d, _ in self._closest.Eval(context)])
 
     def _calc_forces(self, context, output: BasicVector) -> None:
-        force, _, _ = self._patches(context)
+        force, _, _ = self._patches.Eval(context)
         output.SetFromVector(np.concatenate(force))
 
     def _calc_points(self, context, output: BasicVector) -> None:
-        _, point_sum, weight = self._patches(context)
-        closest = self._closest(context)
+        _, point_sum, weight = self._patches.Eval(context)
+        closest = self._closest.Eval(context)
         points = [point_sum[i] / weight[i] if weight[i] > 0 else closest[i][2] for i in range(2)]
         output.SetFromVector(np.concatenate(points))

@@ -16,8 +16,10 @@ from pinch_drake.hand import (add_fingers, finger_actuation_selector, finger_sta
 from pinch_drake.resources import model_path
 from pinch_drake.scenario import ContactConfig, Scenario
 from pinch_drake.station.contact_truth import ContactTruth
+from pinch_drake.station.spin_friction import SpinFriction
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
+RIGID_POINT_STIFFNESS = 1e8  # N/m, the rigid object's side of a point contact
 
 
 def object_pose(scenario: Scenario) -> RigidTransform:
@@ -29,7 +31,9 @@ def object_pose(scenario: Scenario) -> RigidTransform:
 def _contact_properties(contact: ContactConfig, compliant: bool) -> ProximityProperties:
     props = ProximityProperties()
     friction = CoulombFriction(contact.friction, contact.friction)
-    AddContactMaterial(dissipation=contact.dissipation, friction=friction, properties=props)
+    stiffness = contact.point_stiffness if compliant else RIGID_POINT_STIFFNESS
+    AddContactMaterial(dissipation=contact.dissipation, point_stiffness=stiffness,
+                       friction=friction, properties=props)
     props.AddProperty("material", "relaxation_time", contact.relaxation_time)
     if compliant:
         AddCompliantHydroelasticProperties(contact.resolution_hint, contact.tip_modulus, props)
@@ -91,6 +95,15 @@ def make_sim_station(scenario: Scenario) -> Diagram:
     truth = builder.AddNamedSystem("contact_truth", ContactTruth(tips, object_geometry))
     builder.Connect(scene_graph.get_query_output_port(), truth.GetInputPort("query_object"))
     builder.Connect(plant.get_contact_results_output_port(), truth.GetInputPort("contact_results"))
+    if scenario.contact.spin_friction > 0:
+        spin = builder.AddNamedSystem("spin_friction", SpinFriction(
+            plant, [plant.GetBodyByName("link3", f) for f in fingers],
+            plant.GetBodyByName("object"), scenario.contact.spin_friction))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        spin.GetInputPort("body_spatial_velocities"))
+        builder.Connect(truth.GetOutputPort("contact_points"), spin.GetInputPort("contact_points"))
+        builder.Connect(spin.GetOutputPort("spatial_forces"),
+                        plant.get_applied_spatial_force_input_port())
     for name in ("contact_frames", "contact_forces", "contact_points", "signed_distance"):
         builder.ExportOutput(truth.GetOutputPort(name), f"contact_truth.{name}")
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")

@@ -1,0 +1,58 @@
+"""The storage function V and dissipation W of the paper's appendix, on a logged sim run.
+
+V = 1/2 x'^T M_s x' + f_d |p_t2 - p_t1| + r f_d (1 - cos phi + 1 - cos psi)
+W = sum_j k_vj q_j'^2 (+ the spin friction and contact losses of the sim station)
+
+In the sim station the contact is compliant: the tips penetrate the object by delta_i = -d_i and
+store elastic energy V leaves out. For a stiffening contact law that energy is at most
+B = sum_i |f_i| delta_i, the bound `contact_energy_bound` returns.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+
+from pinch_drake.analysis.equilibrium import tip_positions
+from pinch_drake.hand import NUM_JOINTS
+from pinch_drake.simulation import SimulationLog
+from pinch_drake.station.sim import add_hand_and_object
+
+
+def kinetic_energy(log: SimulationLog) -> np.ndarray:
+    """1/2 v^T M(q) v of the whole plant (fingers with reflected rotor inertia, and object)."""
+    plant = add_hand_and_object(DiagramBuilder(), log.scenario)[0]
+    context = plant.CreateDefaultContext()
+    x = log.signals["plant_state"]
+    nq = plant.num_positions()
+    out = np.empty(x.shape[1])
+    for k in range(x.shape[1]):
+        plant.SetPositionsAndVelocities(context, x[:, k])
+        v = x[nq:, k]
+        out[k] = 0.5 * v @ plant.CalcMassMatrix(context) @ v
+    return out
+
+
+def storage_function(log: SimulationLog) -> np.ndarray:
+    """V(t) of the appendix along the logged run."""
+    c = log.scenario.controller
+    p_t = tip_positions(log.signals["finger_state"])
+    phi1, phi2, psi1, psi2 = log.signals["rolling_angles"]
+    phi, psi = phi2 - phi1, psi1 - psi2
+    potential = (c.f_d * np.linalg.norm(p_t[3:] - p_t[:3], axis=0)
+                 + c.r * c.f_d * (2.0 - np.cos(phi) - np.cos(psi)))
+    return kinetic_energy(log) + potential
+
+
+def joint_dissipation(log: SimulationLog) -> np.ndarray:
+    """W_joint(t) = sum_j k_vj q_j'^2 [W]."""
+    K_v = np.tile(np.asarray(log.scenario.controller.K_v), 2)
+    v = log.signals["finger_state"][NUM_JOINTS:]
+    return K_v @ v**2
+
+
+def contact_energy_bound(log: SimulationLog) -> np.ndarray:
+    """B(t) = sum_i |f_i| max(0, -d_i) [J], an upper bound on the elastic contact energy."""
+    f = log.signals["contact_forces"]
+    depth = np.maximum(0.0, -log.signals["signed_distance"])
+    return np.linalg.norm(f[:3], axis=0) * depth[0] + np.linalg.norm(f[3:], axis=0) * depth[1]
