@@ -1,9 +1,17 @@
-"""The contact-frame convention of DESIGN.md, in one place.
+"""The contact-frame convention, in one place.
 
 Contact frame i is (t_x, t_y, n_z), right-handed, n_z pointing from the fingertip centre into the
-object, so the contact point is p_t + r n_z. t_y is the hand's y axis projected on the contact
-tangent plane, so both fingers' t_y point the same way (t_y1 ~ t_y2) and, at an antipodal grasp
-along x, t_x1 ~ -t_x2. The port layout is the 12-vector [t_x1, t_y1, t_x2, t_y2] in the hand frame.
+object, so the contact point is p_t + r n_z. t_y_i is finger i's own base y axis projected on the
+contact tangent plane, as a tactile sensor on that finger would report it. Finger 2 is finger 1
+turned by pi about z, so t_y1 ~ -t_y2 and t_x1 ~ t_x2.
+
+This differs from DESIGN.md (t_y1 ~ t_y2, t_x1 ~ -t_x2) on purpose: with the paper's signs,
+phi = phi2 - phi1 and psi = psi1 - psi2 are then the *relative* rotations of the two tips, and the
+rolling terms of eq. (control) put opposite torques on the two tips. With DESIGN.md's frames they
+are sums, the two tips get identical torques, and no equilibrium exists where a trapezoid or an
+off-diameter sphere needs opposite ones (condition 3 asks (t_x1 + t_x2) . t1t2 = 0); in simulation
+both objects are squeezed out of the grasp. The port layout is the 12-vector
+[t_x1, t_y1, t_x2, t_y2] in the hand frame.
 """
 
 from __future__ import annotations
@@ -13,6 +21,7 @@ import math
 import numpy as np
 
 HAND_Y = np.array([0.0, 1.0, 0.0])
+FINGER_Y = (HAND_Y, -HAND_Y)  # each finger's base y axis in the hand frame (see hand.FINGER_MOUNTS)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -21,8 +30,8 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      a[0] * b[1] - a[1] * b[0]])
 
 
-def tangents_from_normal(n_z: np.ndarray, y_ref: np.ndarray = HAND_Y) -> tuple[np.ndarray, np.ndarray]:
-    """(t_x, t_y) completing the inward normal n_z to a right-handed frame."""
+def tangents_from_normal(n_z: np.ndarray, y_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(t_x, t_y): t_y is y_ref projected on the plane normal to n_z, t_x = t_y x n_z."""
     n_z = n_z / math.sqrt(n_z @ n_z)
     t_y = y_ref - (y_ref @ n_z) * n_z
     norm = math.sqrt(t_y @ t_y)

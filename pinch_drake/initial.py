@@ -9,6 +9,7 @@ from pinch_drake.hand import JOINTS_PER_FINGER, NOMINAL_FINGER_Q, TIP_RADIUS
 from pinch_drake.scenario import Scenario, ScenarioError
 
 IK_TOLERANCE = 1e-5  # m
+MAX_TARGET_MOVE = 0.01  # m: how far a tip target may be from where it touches the object
 
 
 def tip_targets_in_contact(scenario: Scenario, query_object, object_geometry) -> list[np.ndarray]:
@@ -16,11 +17,18 @@ def tip_targets_in_contact(scenario: Scenario, query_object, object_geometry) ->
     sphere penetrates the object by ``initial.penetration``."""
     depth = scenario.initial.penetration
     targets = []
-    for target in (scenario.initial.tip1, scenario.initial.tip2):
+    for i, target in enumerate((scenario.initial.tip1, scenario.initial.tip2)):
         (closest,) = [d for d in query_object.ComputeSignedDistanceToPoint(np.asarray(target))
                       if d.id_G == object_geometry]
         p_WN = query_object.GetPoseInWorld(object_geometry) @ closest.p_GN
-        targets.append(p_WN + (TIP_RADIUS - depth) * closest.grad_W)
+        touching = p_WN + (TIP_RADIUS - depth) * closest.grad_W
+        move = np.linalg.norm(touching - target)
+        if move > MAX_TARGET_MOVE:
+            raise ScenarioError(
+                f"initial.tip{i + 1}: target {np.round(target, 4).tolist()} m is "
+                f"{1e3 * move:.0f} mm from a tip position touching the object "
+                f"(at most {1e3 * MAX_TARGET_MOVE:.0f} mm)")
+        targets.append(touching)
     return targets
 
 

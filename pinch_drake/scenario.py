@@ -79,7 +79,7 @@ class InitialConfig:
     tip1: typing.List[float] = dc.field(default_factory=lambda: [-0.04, 0.0, 0.0])
     tip2: typing.List[float] = dc.field(default_factory=lambda: [0.04, 0.0, 0.0])
     penetration: float = 0.0002
-    q: typing.Optional[typing.List[float]] = None
+    q: typing.Optional[list[float]] = None
     tip_jitter: float = 0.0
     object_jitter_deg: float = 0.0
 
@@ -98,12 +98,17 @@ class ConvergenceCriteria:
 
 @dc.dataclass
 class Scenario:
+    """One runnable diagram. The plant steps at 0.1 ms while the controller runs at 1 kHz: Drake's
+    SAP-family solvers regularise friction so that a stuck contact creeps at a speed proportional
+    to the step and to the inverse mass (2.1 g here); at 1 ms the trapezoid's loaded contacts
+    crept at 1 mm/s and the prism was squeezed out, at 0.1 ms they creep at 0.1 mm/s."""
+
     name: str = "sim_cube"
     object: ObjectConfig = dc.field(default_factory=ObjectConfig)
     controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
     plant: MultibodyPlantConfig = dc.field(
         default_factory=lambda: MultibodyPlantConfig(
-            time_step=0.001, contact_model="point", discrete_contact_approximation="lagged",
+            time_step=1e-4, contact_model="point", discrete_contact_approximation="lagged",
             stiction_tolerance=1e-5)
     )
     contact: ContactConfig = dc.field(default_factory=ContactConfig)
@@ -146,6 +151,12 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
     check(_finite_positive(c.control_period), "controller.control_period", "must be > 0 s")
     check(scenario.object.shape in OBJECT_SHAPES, "object.shape",
           f"unknown shape '{scenario.object.shape}' (choose from {', '.join(OBJECT_SHAPES)})")
+    for field, values in (("object.position", scenario.object.position),
+                          ("object.rpy_deg", scenario.object.rpy_deg),
+                          ("initial.tip1", scenario.initial.tip1),
+                          ("initial.tip2", scenario.initial.tip2),
+                          ("initial.q", scenario.initial.q or [])):
+        check(all(math.isfinite(x) for x in values), field, f"non-finite value in {values}")
     check(len(scenario.object.position) == 3, "object.position", "needs 3 numbers")
     check(len(scenario.object.rpy_deg) == 3, "object.rpy_deg", "needs 3 numbers")
     p = scenario.plant

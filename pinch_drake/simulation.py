@@ -72,31 +72,38 @@ def simulate(scenario: Scenario, duration: float | None = None, meshcat: Meshcat
     duration = scenario.duration if duration is None else duration
     diagram = build_closed_loop(scenario, meshcat=meshcat)
     simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    set_initial_conditions(diagram, context, scenario)
-    simulator.set_monitor(_finite_state_monitor(diagram))
-    simulator.Initialize()
+    set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
     if meshcat is not None:
         meshcat.StartRecording(set_visualizations_while_recording=True)
-    show = sys.stderr.isatty() if progress is None else progress
-    bar = _progress_bar(duration, show)
-    start = time.perf_counter()
-    steps = max(1, int(np.ceil(duration / 0.1)))
-    try:
-        for k in range(1, steps + 1):
-            simulator.AdvanceTo(min(duration, k * 0.1))
-            bar.update(simulator.get_context().get_time() - bar.n)
-    except RuntimeError as e:
-        raise SimulationError(
-            f"simulation diverged at t = {context.get_time():.3f} s: {str(e).splitlines()[0]}"
-        ) from None
-    finally:
-        bar.close()
-    wall = time.perf_counter() - start
+    wall = advance(simulator, duration, progress)
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-    return SimulationLog(scenario, *_collect(diagram, context), wall_time_s=wall)
+    return SimulationLog(scenario, *_collect(diagram, simulator.get_context()), wall_time_s=wall)
+
+
+def advance(simulator: Simulator, duration: float, progress: bool | None = None) -> float:
+    """Runs a closed-loop simulator to t = duration; returns the wall time [s].
+
+    A non-finite plant state or a failed contact solve raises SimulationError.
+    """
+    simulator.set_monitor(_finite_state_monitor(simulator.get_system()))
+    context = simulator.get_context()
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = _progress_bar(duration, show)
+    start = time.perf_counter()
+    try:
+        simulator.Initialize()
+        while context.get_time() < duration:
+            simulator.AdvanceTo(min(duration, context.get_time() + 0.1))
+            bar.update(context.get_time() - bar.n)
+    except (RuntimeError, ValueError) as e:
+        reason = str(e).strip().splitlines()[0].rstrip(".")
+        raise SimulationError(
+            f"simulation diverged at t = {context.get_time():.3f} s: {reason}") from None
+    finally:
+        bar.close()
+    return time.perf_counter() - start
 
 
 def _collect(diagram: Diagram, context):

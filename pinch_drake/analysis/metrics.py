@@ -6,24 +6,28 @@ import numpy as np
 
 from pinch_drake.analysis.equilibrium import equilibrium_series
 from pinch_drake.hand import NUM_JOINTS
+from pinch_drake import contact_frames
 from pinch_drake.simulation import SimulationLog
+from pinch_drake.station.sim import analysis_plant
 
 CONTACT_LOSS_TIME = 0.01  # s without force on a tip that counts as a lost contact
 
 
-def criteria_met(log: SimulationLog, eq=None) -> np.ndarray:
-    """Per sample: do all the scenario's convergence criteria hold?"""
+def criteria(log: SimulationLog, eq=None) -> dict[str, np.ndarray]:
+    """Per criterion of the scenario's ``convergence`` block: does it hold at each sample?"""
     c = log.scenario.convergence
     eq = eq or equilibrium_series(log.signals, log.scenario.controller.f_d)
     joint_speed = np.max(np.abs(log.signals["finger_state"][NUM_JOINTS:]), axis=0)
     w, v = log.signals["object_velocity"][:3], log.signals["object_velocity"][3:]
-    return ((eq.force_error_rel <= c.force_error_rel)
-            & (eq.parallel_angle_deg <= c.parallel_angle_deg)
-            & (joint_speed <= c.joint_speed)
-            & (np.linalg.norm(v, axis=0) <= c.object_linear_speed)
-            & (np.linalg.norm(w, axis=0) <= c.object_angular_speed)
-            & (eq.beta_residual_psi_deg <= c.beta_residual_deg)
-            & (eq.beta_residual_phi_deg <= c.beta_residual_deg))
+    return {
+        "force_error_rel": eq.force_error_rel <= c.force_error_rel,
+        "parallel_angle_deg": eq.parallel_angle_deg <= c.parallel_angle_deg,
+        "joint_speed": joint_speed <= c.joint_speed,
+        "object_linear_speed": np.linalg.norm(v, axis=0) <= c.object_linear_speed,
+        "object_angular_speed": np.linalg.norm(w, axis=0) <= c.object_angular_speed,
+        "beta_residual_psi_deg": eq.beta_residual_psi_deg <= c.beta_residual_deg,
+        "beta_residual_phi_deg": eq.beta_residual_phi_deg <= c.beta_residual_deg,
+    }
 
 
 def contact_lost_at(log: SimulationLog) -> float | None:
@@ -40,6 +44,28 @@ def contact_lost_at(log: SimulationLog) -> float | None:
     return None
 
 
+def slip_speed(log: SimulationLog, k: int = -1) -> list[float]:
+    """Tangential speed [m/s] of each tip relative to the object at its contact point, sample k.
+
+    Zero for rolling without slip (assumption ii); the sim station's friction creeps a little.
+    """
+    plant, fingers = analysis_plant(log.scenario)
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, log.signals["plant_state"][:, k])
+    bodies = [plant.GetBodyByName("link3", f) for f in fingers]
+    obj = plant.GetBodyByName("object")
+    frames = log.signals["contact_frames"][:, k]
+    out = []
+    for i, tip in enumerate(bodies):
+        c = log.signals["contact_points"][3 * i:3 * i + 3, k]
+        v = [b.EvalSpatialVelocityInWorld(context).Shift(
+                c - b.EvalPoseInWorld(context).translation()).translational() for b in (tip, obj)]
+        n = contact_frames.normal(frames[6 * i:6 * i + 3], frames[6 * i + 3:6 * i + 6])
+        dv = v[0] - v[1]
+        out.append(float(np.linalg.norm(dv - (dv @ n) * n)))
+    return out
+
+
 def settle_time(t: np.ndarray, met: np.ndarray) -> float | None:
     """The first time after which the criteria hold until the end of the run."""
     if not met[-1]:
@@ -51,7 +77,8 @@ def settle_time(t: np.ndarray, met: np.ndarray) -> float | None:
 def compute_metrics(log: SimulationLog) -> dict:
     """The JSON figures of issue #2 (names are a contract)."""
     eq = equilibrium_series(log.signals, log.scenario.controller.f_d)
-    met = criteria_met(log, eq)
+    each = criteria(log, eq)
+    met = np.logical_and.reduce(list(each.values()))
     start = 1  # the first sample precedes the first contact solve
     w, v = log.signals["object_velocity"][:3, -1], log.signals["object_velocity"][3:, -1]
     settle = settle_time(log.t, met)
@@ -72,4 +99,6 @@ def compute_metrics(log: SimulationLog) -> dict:
         "beta_residual_deg": {"psi": float(eq.beta_residual_psi_deg[-1]),
                               "phi": float(eq.beta_residual_phi_deg[-1])},
         "contact_lost_at_s": contact_lost_at(log),
+        "slip_speed_m_s": slip_speed(log),
+        "failed_criteria": [name for name, ok in each.items() if not ok[-1]],
     }

@@ -11,17 +11,15 @@ B = sum_i |f_i| delta_i, the bound `contact_energy_bound` returns.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder
-
 from pinch_drake.analysis.equilibrium import tip_positions
 from pinch_drake.hand import NUM_JOINTS
 from pinch_drake.simulation import SimulationLog
-from pinch_drake.station.sim import add_hand_and_object
+from pinch_drake.station.sim import analysis_plant
 
 
 def kinetic_energy(log: SimulationLog) -> np.ndarray:
     """1/2 v^T M(q) v of the whole plant (fingers with reflected rotor inertia, and object)."""
-    plant = add_hand_and_object(DiagramBuilder(), log.scenario)[0]
+    plant, _ = analysis_plant(log.scenario)
     context = plant.CreateDefaultContext()
     x = log.signals["plant_state"]
     nq = plant.num_positions()

@@ -73,7 +73,10 @@ class PinchController(LeafSystem):
             "rolling_angles", 4, self._copy_rolling, prerequisites_of_calc={self.xd_ticket()})
 
     def _calc_kinematics(self, context, value) -> None:
-        self.plant.SetPositionsAndVelocities(self._plant_context, self._state_port.Eval(context))
+        x = self._state_port.Eval(context)
+        if not np.all(np.isfinite(x)):
+            raise RuntimeError(f"PinchController: non-finite finger_state at t = {context.get_time()}")
+        self.plant.SetPositionsAndVelocities(self._plant_context, x)
         world = self.plant.world_frame()
         J = tuple(self.plant.CalcJacobianSpatialVelocity(
             self._plant_context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)

@@ -98,8 +98,9 @@ class ContactTruth(LeafSystem):
 
     def _calc_frames(self, context, output: BasicVector) -> None:
         (n1, _, _), (n2, _, _) = self._closest.Eval(context)
-        output.SetFromVector(contact_frames.pack(*contact_frames.tangents_from_normal(n1),
-                                                 *contact_frames.tangents_from_normal(n2)))
+        y1, y2 = contact_frames.FINGER_Y
+        output.SetFromVector(contact_frames.pack(*contact_frames.tangents_from_normal(n1, y1),
+                                                 *contact_frames.tangents_from_normal(n2, y2)))
 
     def _calc_distance(self, context, output: BasicVector) -> None:
         output.SetFromVector([d for _, d, _ in self._closest.Eval(context)])

@@ -10,16 +10,17 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import MatrixGain
+from pydrake.systems.primitives import MatrixGain, ZeroOrderHold
 
 from pinch_drake.hand import (add_fingers, finger_actuation_selector, finger_state_selector)
 from pinch_drake.resources import model_path
-from pinch_drake.scenario import ContactConfig, Scenario
+from pinch_drake.scenario import ContactConfig, Scenario, ScenarioError
 from pinch_drake.station.contact_truth import ContactTruth
 from pinch_drake.station.spin_friction import SpinFriction
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 RIGID_POINT_STIFFNESS = 1e8  # N/m, the rigid object's side of a point contact
+SPIN_FRICTION_PERIOD = 0.001  # s
 
 
 def object_pose(scenario: Scenario) -> RigidTransform:
@@ -49,6 +50,17 @@ def _set_collision_properties(plant, scene_graph, body, props) -> list:
     return geometries
 
 
+def _check_spin_friction_is_stable(scenario: Scenario, object_body) -> None:
+    """K_s is applied explicitly every SPIN_FRICTION_PERIOD h: K_s h / I must stay below 2."""
+    inertia = object_body.default_rotational_inertia().CopyToFullMatrix3()
+    limit = 2.0 * np.linalg.eigvalsh(inertia).min() / SPIN_FRICTION_PERIOD
+    if scenario.contact.spin_friction >= limit:
+        raise ScenarioError(
+            f"contact.spin_friction: {scenario.contact.spin_friction:g} N m s is unstable for the "
+            f"{scenario.object.shape} (applied every {SPIN_FRICTION_PERIOD:g} s; must be < "
+            f"{limit:.2g})")
+
+
 def add_hand_and_object(builder: DiagramBuilder, scenario: Scenario):
     """Adds the plant with both fingers (soft tips) and the rigid object; returns handles."""
     plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
@@ -65,7 +77,14 @@ def add_hand_and_object(builder: DiagramBuilder, scenario: Scenario):
         plant, scene_graph, object_body, _contact_properties(scenario.contact, compliant=False))
     plant.Finalize()
     plant.SetDefaultFloatingBaseBodyPose(object_body, object_pose(scenario))
+    _check_spin_friction_is_stable(scenario, object_body)
     return plant, scene_graph, fingers, obj, tips, object_geometry
+
+
+def analysis_plant(scenario: Scenario):
+    """A stand-alone copy of the station's plant (and its finger instances) for analysing logs."""
+    plant, _, fingers, *_ = add_hand_and_object(DiagramBuilder(), scenario)
+    return plant, fingers
 
 
 def make_sim_station(scenario: Scenario) -> Diagram:
@@ -96,14 +115,18 @@ def make_sim_station(scenario: Scenario) -> Diagram:
     builder.Connect(scene_graph.get_query_output_port(), truth.GetInputPort("query_object"))
     builder.Connect(plant.get_contact_results_output_port(), truth.GetInputPort("contact_results"))
     if scenario.contact.spin_friction > 0:
+        # Applied explicitly and held for SPIN_FRICTION_PERIOD, so the Python system runs at 1 kHz
+        # however small the plant step.
         spin = builder.AddNamedSystem("spin_friction", SpinFriction(
             plant, [plant.GetBodyByName("link3", f) for f in fingers],
             plant.GetBodyByName("object"), scenario.contact.spin_friction))
         builder.Connect(plant.get_body_spatial_velocities_output_port(),
                         spin.GetInputPort("body_spatial_velocities"))
         builder.Connect(truth.GetOutputPort("contact_points"), spin.GetInputPort("contact_points"))
-        builder.Connect(spin.GetOutputPort("spatial_forces"),
-                        plant.get_applied_spatial_force_input_port())
+        hold = builder.AddNamedSystem("spin_friction_hold", ZeroOrderHold(
+            SPIN_FRICTION_PERIOD, spin.GetOutputPort("spatial_forces").Allocate()))
+        builder.Connect(spin.GetOutputPort("spatial_forces"), hold.get_input_port())
+        builder.Connect(hold.get_output_port(), plant.get_applied_spatial_force_input_port())
     for name in ("contact_frames", "contact_forces", "contact_points", "signed_distance"):
         builder.ExportOutput(truth.GetOutputPort(name), f"contact_truth.{name}")
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")

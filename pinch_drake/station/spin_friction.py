@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
@@ -28,7 +27,7 @@ class SpinFriction(LeafSystem):
             plant.get_body_spatial_velocities_output_port().Allocate())
         self._points = self.DeclareVectorInputPort("contact_points", 6)
         self.DeclareAbstractOutputPort(
-            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            "spatial_forces", plant.get_applied_spatial_force_input_port().Allocate,
             self._calc_forces,
             prerequisites_of_calc={self._velocities.ticket(), self._points.ticket()})
 

@@ -1,0 +1,105 @@
+"""Full-length convergence runs: each object from its bundled start and from seeded jittered starts.
+
+    python benchmarks/bench_convergence.py [--seeds 20] [--workers 2] [--json FILE] [--runs FILE]
+
+Prints, per object, how many runs meet issue #2's criteria within the scenario's duration, the
+settle times, and for every run that does not, which criteria fail at the end. Every figure comes
+from `compute_metrics` on the logged run. ``--runs`` appends one JSON line per finished run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+import numpy as np
+
+from pinch_drake.analysis.metrics import compute_metrics
+from pinch_drake.scenario import load_scenario
+from pinch_drake.simulation import SimulationError, simulate
+
+OBJECTS = ("sim_cube", "sim_trapezoid", "sim_sphere")
+TIP_JITTER = 0.003  # m, on each axis of each tip target
+OBJECT_JITTER_DEG = 3.0  # on each of roll, pitch, yaw
+
+
+def run_one(name: str, seed: int | None, duration: float | None) -> dict:
+    scenario = load_scenario(name)
+    if seed is not None:
+        scenario.seed = seed
+        scenario.initial.tip_jitter = TIP_JITTER
+        scenario.initial.object_jitter_deg = OBJECT_JITTER_DEG
+    try:
+        metrics = compute_metrics(simulate(scenario, duration=duration, progress=False))
+    except SimulationError as e:
+        metrics = {"converged": False, "error": str(e)}
+    return {"object": name, "seed": seed, **metrics}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--objects", nargs="+", default=list(OBJECTS))
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--duration", type=float, help="simulated s (default: the scenario's)")
+    parser.add_argument("--workers", type=int, default=os.cpu_count())
+    parser.add_argument("--json", metavar="FILE")
+    parser.add_argument("--runs", metavar="FILE", help="append one JSON line per run")
+    args = parser.parse_args()
+
+    jobs = [(name, seed) for name in args.objects for seed in [None, *range(args.seeds)]]
+    start = time.perf_counter()
+    results = []
+    with ProcessPoolExecutor(args.workers) as pool:
+        futures = [pool.submit(run_one, name, seed, args.duration) for name, seed in jobs]
+        for future in as_completed(futures):
+            r = future.result()
+            results.append(r)
+            if args.runs:
+                with open(args.runs, "a") as f:
+                    f.write(json.dumps(r) + "\n")
+            print(f"  {r['object']:14s} seed {str(r['seed']):4s} "
+                  f"{'converged' if r['converged'] else 'NOT converged'}"
+                  f"  settle {r.get('settle_time_s')}  {r.get('failed_criteria', r.get('error'))}",
+                  flush=True)
+    wall = time.perf_counter() - start
+
+    summary = {"wall_time_s": wall, "workers": args.workers, "tip_jitter_m": TIP_JITTER,
+               "object_jitter_deg": OBJECT_JITTER_DEG, "objects": {}}
+    print(f"\n{len(results)} runs in {wall:.0f} s with {args.workers} workers")
+    for name in args.objects:
+        runs = [r for r in results if r["object"] == name]
+        ok = [r for r in runs if r["converged"]]
+        settle = [r["settle_time_s"] for r in ok]
+        nominal = next(r for r in runs if r["seed"] is None)
+        worst = {key: max(r[key] for r in runs if key in r)
+                 for key in ("force_error_rel", "parallel_angle_deg", "final_joint_speed_max")}
+        summary["objects"][name] = {
+            "runs": len(runs), "converged": len(ok),
+            "nominal": nominal,
+            "settle_time_s": {"median": float(np.median(settle)) if settle else None,
+                              "max": max(settle) if settle else None},
+            "worst": worst,
+            "not_converged": [{"seed": r["seed"], "why": r.get("failed_criteria", r.get("error"))}
+                              for r in runs if not r["converged"]],
+        }
+        s = summary["objects"][name]
+        print(f"{name:14s} {s['converged']}/{s['runs']} converged; settle median "
+              f"{s['settle_time_s']['median']} s, max {s['settle_time_s']['max']} s; nominal "
+              f"settles at {nominal.get('settle_time_s')} s from "
+              f"{nominal.get('initial_parallel_angle_deg', float('nan')):.1f} deg")
+        for bad in s["not_converged"]:
+            print(f"    seed {bad['seed']}: {bad['why']}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"summary": summary, "runs": sorted(
+                results, key=lambda r: (r["object"], -1 if r["seed"] is None else r["seed"]))},
+                f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

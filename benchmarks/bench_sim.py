@@ -1,0 +1,419 @@
+#!/usr/bin/env python
+"""Speed of the closed loop on the cube scenario, against the plant alone, and of a controller step.
+
+    python benchmarks/bench_sim.py [--json FILE] [--duration S] [--samples N] [--repeats K]
+                                   [--baseline hold|constant] [--profile S]
+
+Figures (wall time from ``time.perf_counter``; building the diagram and ``Simulator.Initialize``
+are excluded; every run uses the harness of ``pinch_drake.simulation.simulate``: the finite-state
+monitor and ``AdvanceTo`` in 0.1 s chunks):
+
+closed_loop_rtf
+    sim seconds / wall seconds of ``build_closed_loop(scenario)`` as a user runs it, all eight
+    ``log.*`` loggers included.
+plant_only_rtf
+    the same station, same initial plant state (copied in full from the closed loop after
+    ``set_initial_conditions``), same duration, no PinchController, driven by C++ systems only, with
+    loggers of the same signals except ``rolling_angles`` (controller state; there is none here);
+    ``log.joint_torques`` logs the commanded torques. Two baselines are always run:
+
+    ``constant``: a ConstantVectorSource holding u0, the torques the controller outputs at t = 0.
+        On the cube the grasp is not stable open loop: contact is lost after ~0.2 s and the cube
+        flies off, so this run does almost no contact work and flatters the plant.
+    ``hold`` (default for plant_only_rtf): u0 plus a stateless joint-space PD hold about the
+        initial joint angles, u = u0 - Kp (q - q0) - K_v v (MatrixGain + Adder, Kp = 1 N m/rad,
+        K_v the controller's damping), which keeps both tips in contact at about the controller's
+        force, so the plant does similar contact work.
+
+    The summary prints each run's mean tip force, to check that contact was similar.
+ratio
+    closed_loop_rtf / plant_only_rtf (target >= 0.8).
+controller_step_us
+    one controller step on a standalone controller context, at states logged in the closed-loop
+    run (finger state, contact frames and rolling angles, cycled to ``--samples``): the
+    ``joint_torques`` output (``Eval``) plus the periodic discrete update of the rolling angles
+    (``EvalUniquePeriodicDiscreteUpdate``, which runs the periodic handler as the Simulator does;
+    ``CalcForcedDiscreteVariableUpdate`` would not run it, as the controller declares no forced
+    events). Inputs are fixed and the discrete state set before each sample, outside the timed
+    region, so neither call is a cache hit. Median and p99 (target p99 <= 50 us).
+
+The machine may be shared: every figure is also given in CPU time (``*_cpu``), which preemption by
+other processes does not inflate, and ``--repeats K`` keeps each run's fastest of K.
+The figures are measurements: the exit status is 0 whatever they are, non-zero only on an error.
+``--profile S`` also runs the closed loop for S sim seconds under cProfile (untimed) and prints the
+Python hotspots in the controller and in the contact-truth system.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import json
+import os
+import platform
+import pstats
+import sys
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput, MatrixGain
+
+from pinch_drake.diagram import LOGGED, build_closed_loop
+from pinch_drake.hand import NUM_JOINTS
+from pinch_drake.scenario import load_scenario
+from pinch_drake.simulation import set_initial_conditions
+from pinch_drake.station import make_station
+
+try:  # the monitor that pinch_drake.simulation.simulate() installs; private, so optional here
+    from pinch_drake.simulation import _finite_state_monitor
+except ImportError:  # pragma: no cover
+    _finite_state_monitor = None
+
+SCENARIO = "sim_cube"
+RATIO_TARGET = 0.8
+STEP_P99_TARGET_US = 50.0
+LOG_PERIOD = 0.002  # build_closed_loop's default
+CHUNK = 0.1  # simulate() advances in chunks of this many sim seconds
+HOLD_KP = 1.0  # N m/rad, the hold baseline's joint stiffness
+BASELINES = ("hold", "constant")
+
+
+# --- simulation runs ------------------------------------------------------------------------------
+
+def _simulator(diagram) -> Simulator:
+    simulator = Simulator(diagram)
+    if _finite_state_monitor is not None:
+        simulator.set_monitor(_finite_state_monitor(diagram))
+    return simulator
+
+
+def _plant(diagram):
+    return diagram.GetSubsystemByName("station").GetSubsystemByName("plant")
+
+
+def _advance(simulator: Simulator, duration: float) -> tuple[float, float]:
+    """Advances like simulate() does; returns (wall, CPU) seconds of the advance alone."""
+    steps = max(1, int(np.ceil(duration / CHUNK)))
+    wall, cpu = time.perf_counter(), time.process_time()
+    for k in range(1, steps + 1):
+        simulator.AdvanceTo(min(duration, k * CHUNK))
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+def _logs(diagram, context, names) -> dict[str, np.ndarray]:
+    out = {}
+    for name in names:
+        log = diagram.GetSubsystemByName(f"log.{name}").FindLog(context)
+        out[name] = log.data().copy()
+        out["t"] = log.sample_times().copy()
+    return out
+
+
+def _contact_summary(logs) -> dict:
+    """Mean contact force magnitude per tip, time in contact, final signed distances."""
+    f = logs["contact_forces"]
+    norms = np.array([np.linalg.norm(f[3 * i:3 * i + 3], axis=0) for i in (0, 1)])
+    return {
+        "mean_force_N": [float(x) for x in norms.mean(axis=1)],
+        "fraction_in_contact": float(np.mean(np.all(norms > 1e-6, axis=0))),
+        "final_signed_distance_m": [float(d) for d in logs["signed_distance"][:, -1]],
+    }
+
+
+def _run(diagram, init, duration: float, logged) -> dict:
+    simulator = _simulator(diagram)
+    context = simulator.get_mutable_context()
+    init(context)
+    simulator.Initialize()
+    wall, cpu = _advance(simulator, duration)
+    return {"context": context, "wall_s": wall, "cpu_s": cpu, "sim_time_s": context.get_time(),
+            "logs": _logs(diagram, context, logged)}
+
+
+def run_closed_loop(scenario, duration: float) -> dict:
+    start = time.perf_counter()
+    diagram = build_closed_loop(scenario, log_period=LOG_PERIOD)
+    build = time.perf_counter() - start
+    plant, controller = _plant(diagram), diagram.GetSubsystemByName("controller")
+    station = diagram.GetSubsystemByName("station")
+    grab = {}
+
+    def init(context):
+        set_initial_conditions(diagram, context, scenario)
+        grab["x0"] = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context)).copy()
+        grab["q0"] = station.GetOutputPort("fingers.state_measured").Eval(
+            station.GetMyContextFromRoot(context))[:NUM_JOINTS].copy()
+        grab["u0"] = controller.GetOutputPort("joint_torques").Eval(
+            controller.GetMyContextFromRoot(context)).copy()
+
+    run = _run(diagram, init, duration, list(LOGGED))
+    run.update(grab, diagram=diagram, controller=controller, build_s=build)
+    return run
+
+
+def build_plant_only(scenario, baseline: str, u0: np.ndarray, q0: np.ndarray, K_v: np.ndarray):
+    """The station driven by C++ systems only (see the module docstring); (diagram, logged)."""
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario, "sim"))
+    torque_in = station.GetInputPort("fingers.torque_commanded")
+    if baseline == "constant":
+        source = builder.AddNamedSystem("constant_torques", ConstantVectorSource(u0))
+        torques = source.get_output_port()
+    elif baseline == "hold":
+        # u = u0 + Kp q0 - [Kp I, K_v] [q; v]: stateless, so the diagram stays purely discrete.
+        gain = np.hstack([-HOLD_KP * np.eye(NUM_JOINTS), -np.diag(K_v)])
+        feedback = builder.AddNamedSystem("hold_gain", MatrixGain(gain))
+        offset = builder.AddNamedSystem("hold_offset", ConstantVectorSource(u0 + HOLD_KP * q0))
+        adder = builder.AddNamedSystem("hold_sum", Adder(2, NUM_JOINTS))
+        builder.Connect(station.GetOutputPort("fingers.state_measured"), feedback.get_input_port())
+        builder.Connect(feedback.get_output_port(), adder.get_input_port(0))
+        builder.Connect(offset.get_output_port(), adder.get_input_port(1))
+        torques = adder.get_output_port()
+    else:
+        raise ValueError(f"unknown baseline '{baseline}' (choose from {', '.join(BASELINES)})")
+    builder.Connect(torques, torque_in)
+    logged = []
+    for name, (system, port) in LOGGED.items():
+        if system == "station":
+            out = station.GetOutputPort(port)
+        elif name == "joint_torques":
+            out = torques
+        else:
+            continue  # rolling_angles: controller state, nothing to log without a controller
+        LogVectorOutput(out, builder, LOG_PERIOD).set_name(f"log.{name}")
+        logged.append(name)
+    diagram = builder.Build()
+    diagram.set_name(f"plant_only_{baseline}")
+    return diagram, logged
+
+
+def run_plant_only(scenario, duration: float, baseline: str, x0: np.ndarray, u0: np.ndarray,
+                   q0: np.ndarray) -> dict:
+    start = time.perf_counter()
+    K_v = np.tile(np.asarray(scenario.controller.K_v, dtype=float), 2)
+    diagram, logged = build_plant_only(scenario, baseline, u0, q0, K_v)
+    build = time.perf_counter() - start
+    plant = _plant(diagram)
+
+    def init(context):
+        plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), x0)
+
+    run = _run(diagram, init, duration, logged)
+    run.update(logged=logged, build_s=build)
+    return run
+
+
+# --- one controller step --------------------------------------------------------------------------
+
+def _stats(us: np.ndarray) -> dict:
+    return {"median": float(np.median(us)), "p99": float(np.percentile(us, 99)),
+            "mean": float(np.mean(us)), "max": float(np.max(us))}
+
+
+def time_controller_steps(controller, logs: dict, samples: int, warmup: int = 100) -> dict:
+    """Per-sample wall (and thread CPU) time of joint_torques + the periodic update, in us."""
+    context = controller.CreateDefaultContext()
+    state_port = controller.GetInputPort("finger_state")
+    frames_port = controller.GetInputPort("contact_frames")
+    torques = controller.GetOutputPort("joint_torques")
+    X, F, R = logs["finger_state"], logs["contact_frames"], logs["rolling_angles"]
+    n_states = X.shape[1]
+    clock, cpu_clock = time.perf_counter_ns, time.thread_time_ns
+    eval_ns = np.empty(samples, dtype=np.int64)
+    update_ns = np.empty(samples, dtype=np.int64)
+    cpu_ns = np.empty(samples, dtype=np.int64)
+    for k in range(-warmup, samples):
+        j = k % n_states
+        state_port.FixValue(context, X[:, j])
+        frames_port.FixValue(context, F[:, j])
+        context.SetDiscreteState(R[:, j])
+        c0 = cpu_clock()
+        t0 = clock()
+        torques.Eval(context)
+        t1 = clock()
+        controller.EvalUniquePeriodicDiscreteUpdate(context)
+        t2 = clock()
+        c1 = cpu_clock()
+        if k >= 0:
+            eval_ns[k], update_ns[k], cpu_ns[k] = t1 - t0, t2 - t1, c1 - c0
+    # For reference, an Eval that is a cache hit (nothing recomputed).
+    torques.Eval(context)
+    t0 = clock()
+    torques.Eval(context)
+    cached_ns = clock() - t0
+    return {"step": _stats((eval_ns + update_ns) / 1e3), "joint_torques": _stats(eval_ns / 1e3),
+            "discrete_update": _stats(update_ns / 1e3), "step_cpu": _stats(cpu_ns / 1e3),
+            "samples": samples, "distinct_states": min(samples, n_states),
+            "cached_eval_us": cached_ns / 1e3}
+
+
+# --- profile --------------------------------------------------------------------------------------
+
+def profile_closed_loop(scenario, duration: float, top: int = 25) -> str:
+    """cProfile of the closed loop (built and initialized outside the profile); the report text."""
+    diagram = build_closed_loop(scenario, log_period=LOG_PERIOD)
+    simulator = _simulator(diagram)
+    context = simulator.get_mutable_context()
+    set_initial_conditions(diagram, context, scenario)
+    simulator.Initialize()
+    profiler = cProfile.Profile()
+    profiler.enable()
+    wall, _ = _advance(simulator, duration)
+    profiler.disable()
+    out = io.StringIO()
+    out.write(f"cProfile: closed loop, {duration:g} sim s in {wall:.2f} wall s (profiled; "
+              "AdvanceTo's own time is the C++ plant, SceneGraph and framework)\n")
+    stats = pstats.Stats(profiler, stream=out)
+    out.write("\n-- top by own time --\n")
+    stats.sort_stats("tottime").print_stats(top)
+    for label, pattern in (("controller", r"pinch_controller\.py|contact_frames\.py"),
+                           ("contact truth", r"contact_truth\.py")):
+        out.write(f"\n-- {label}: by cumulative time --\n")
+        stats.sort_stats("cumulative").print_stats(pattern, top)
+        out.write(f"\n-- {label}: callees --\n")
+        stats.sort_stats("tottime").print_callees(pattern)
+    return out.getvalue()
+
+
+# --- main -----------------------------------------------------------------------------------------
+
+def _best(runs: list[dict]) -> dict:
+    return min(runs, key=lambda r: r["wall_s"])
+
+
+def _verdict(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--json", metavar="FILE", help="write the figures to FILE as JSON")
+    parser.add_argument("--duration", type=float, default=2.0, metavar="S",
+                        help="sim seconds of each run (default 2.0)")
+    parser.add_argument("--samples", type=int, default=2000, metavar="N",
+                        help="controller steps to time (default 2000)")
+    parser.add_argument("--repeats", type=int, default=1, metavar="K",
+                        help="run each simulation K times, keep the fastest (default 1)")
+    parser.add_argument("--baseline", choices=BASELINES, default="hold",
+                        help="the plant-only run that plant_only_rtf reports (default hold)")
+    parser.add_argument("--profile", type=float, default=0.0, metavar="S",
+                        help="also cProfile the closed loop for S sim seconds (default: off)")
+    args = parser.parse_args(argv)
+    if args.duration <= 0 or args.samples <= 0 or args.repeats <= 0:
+        parser.error("--duration, --samples and --repeats must be positive")
+
+    load_before = os.getloadavg()
+    scenario = load_scenario(SCENARIO)
+    closed_runs, plant_runs = [], {b: [] for b in BASELINES}
+    for _ in range(args.repeats):  # interleaved, so slow spells of a shared machine hit all runs
+        closed_runs.append(run_closed_loop(scenario, args.duration))
+        first = closed_runs[0]
+        for b in BASELINES:
+            plant_runs[b].append(
+                run_plant_only(scenario, args.duration, b, first["x0"], first["u0"], first["q0"]))
+    closed = _best(closed_runs)
+    plants = {b: _best(runs) for b, runs in plant_runs.items()}
+    steps = time_controller_steps(closed["controller"], closed["logs"], args.samples)
+    load_after = os.getloadavg()
+
+    def rtf(run, clock="wall_s"):
+        return run["sim_time_s"] / run[clock]
+
+    n_steps = int(round(args.duration / scenario.plant.time_step))
+    plant = plants[args.baseline]
+    closed_rtf, plant_rtf = rtf(closed), rtf(plant)
+    ratio = closed_rtf / plant_rtf
+    step = steps["step"]
+    import pydrake
+
+    result = {
+        "closed_loop_rtf": closed_rtf,
+        "plant_only_rtf": plant_rtf,
+        "ratio": ratio,
+        "controller_step_us": {"median": step["median"], "p99": step["p99"]},
+        "targets": {"ratio_min": RATIO_TARGET, "controller_step_p99_us_max": STEP_P99_TARGET_US},
+        "pass": {"ratio": bool(ratio >= RATIO_TARGET),
+                 "controller_step_p99": bool(step["p99"] <= STEP_P99_TARGET_US)},
+        "plant_only_baseline": args.baseline,
+        "closed_loop_rtf_cpu": rtf(closed, "cpu_s"),
+        "plant_only_rtf_cpu": rtf(plant, "cpu_s"),
+        "ratio_cpu": rtf(closed, "cpu_s") / rtf(plant, "cpu_s"),
+        "baselines": {
+            b: {"rtf": rtf(r), "rtf_cpu": rtf(r, "cpu_s"), "ratio": closed_rtf / rtf(r),
+                "wall_s": r["wall_s"], "cpu_s": r["cpu_s"], "build_s": r["build_s"],
+                "us_per_plant_step": 1e6 * r["wall_s"] / n_steps,
+                "all_wall_s": [x["wall_s"] for x in plant_runs[b]],
+                "contact": _contact_summary(r["logs"]), "loggers": r["logged"]}
+            for b, r in plants.items()},
+        "closed_loop": {"wall_s": closed["wall_s"], "cpu_s": closed["cpu_s"],
+                        "build_s": closed["build_s"],
+                        "us_per_plant_step": 1e6 * closed["wall_s"] / n_steps,
+                        "all_wall_s": [x["wall_s"] for x in closed_runs],
+                        "contact": _contact_summary(closed["logs"]), "loggers": list(LOGGED)},
+        "u0": closed["u0"].tolist(),
+        "controller_step_detail_us": {k: steps[k] for k in
+                                      ("step", "joint_torques", "discrete_update", "step_cpu")},
+        "controller_cached_eval_us": steps["cached_eval_us"],
+        "controller_samples": steps["samples"],
+        "controller_distinct_states": steps["distinct_states"],
+        "scenario": SCENARIO,
+        "duration_s": args.duration,
+        "repeats": args.repeats,
+        "plant_time_step_s": scenario.plant.time_step,
+        "machine": {"cpu_count": os.cpu_count(),
+                    "processor": platform.processor() or platform.machine(),
+                    "python": platform.python_version(),
+                    "drake": getattr(pydrake, "__version__", None) or _drake_version(),
+                    "loadavg_1min_before_after": [load_before[0], load_after[0]]},
+    }
+
+    cl = result["closed_loop"]
+    print(f"bench_sim: {SCENARIO}, {args.duration:g} sim s per run (best of {args.repeats}), plant "
+          f"step {1e3 * scenario.plant.time_step:g} ms, {os.cpu_count()} CPUs, load "
+          f"{load_before[0]:.1f} -> {load_after[0]:.1f}")
+    print(f"  closed_loop_rtf     {closed_rtf:6.3f}  ({cl['wall_s']:.2f} s wall, "
+          f"{cl['us_per_plant_step']:.0f} us/step; cpu rtf {result['closed_loop_rtf_cpu']:.3f}; "
+          f"mean tip force {np.mean(cl['contact']['mean_force_N']):.2f} N)")
+    for b in BASELINES:
+        r = result["baselines"][b]
+        mark = "plant_only_rtf" if b == args.baseline else f"  ({b})"
+        print(f"  {mark:<19} {r['rtf']:6.3f}  ({r['wall_s']:.2f} s wall, "
+              f"{r['us_per_plant_step']:.0f} us/step; cpu rtf {r['rtf_cpu']:.3f}; mean tip force "
+              f"{np.mean(r['contact']['mean_force_N']):.2f} N, in contact "
+              f"{100 * r['contact']['fraction_in_contact']:.0f}% of the run) [{b} baseline]")
+    print(f"  ratio               {ratio:6.3f}  target >= {RATIO_TARGET:g}  "
+          f"{_verdict(result['pass']['ratio'])}  (cpu-time ratio {result['ratio_cpu']:.3f}; "
+          f"vs the constant baseline {result['baselines']['constant']['ratio']:.3f})")
+    print(f"  controller_step_us  median {step['median']:.1f}, p99 {step['p99']:.1f}  "
+          f"target p99 <= {STEP_P99_TARGET_US:g}  "
+          f"{_verdict(result['pass']['controller_step_p99'])}  (joint_torques median "
+          f"{steps['joint_torques']['median']:.1f}, update "
+          f"{steps['discrete_update']['median']:.1f}; cpu p99 {steps['step_cpu']['p99']:.1f}; "
+          f"{steps['samples']} samples)")
+    print(f"  plant-only loggers: {', '.join(plant['logged'])} "
+          "(no rolling_angles: controller state)")
+
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=2)
+            f.write("\n")
+    if args.profile > 0:
+        print()
+        print(profile_closed_loop(scenario, args.profile))
+    return 0
+
+
+def _drake_version():
+    try:
+        from importlib.metadata import version
+
+        return version("drake")
+    except Exception:  # noqa: BLE001
+        return None
+
+
+if __name__ == "__main__":
+    sys.exit(main())

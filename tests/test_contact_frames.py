@@ -1,0 +1,196 @@
+"""The contact-frame convention (pinch_drake/contact_frames.py): (t_x, t_y, n_z) right-handed, n_z
+from the tip centre into the object, t_y_i finger i's base y axis projected, so t_y1 ~ -t_y2 and
+t_x1 ~ t_x2; checked on tangents_from_normal and on the sim station's ground truth."""
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+
+from pinch_drake import contact_frames
+from pinch_drake.diagram import build_closed_loop
+from pinch_drake.hand import FINGER_NAMES, TIP_RADIUS
+from pinch_drake.scenario import load_scenario
+from pinch_drake.simulation import set_initial_conditions
+
+
+def random_unit_vectors(n, seed=0):
+    v = np.random.default_rng(seed).normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def assert_right_handed_orthonormal(t_x, t_y, n_z, atol=1e-12):
+    np.testing.assert_allclose(np.linalg.norm(t_x), 1.0, atol=atol)
+    np.testing.assert_allclose(np.linalg.norm(t_y), 1.0, atol=atol)
+    assert abs(t_x @ t_y) < atol
+    np.testing.assert_allclose(np.cross(t_x, t_y), n_z, atol=atol)
+
+
+def test_tangents_complete_the_normal_to_a_right_handed_orthonormal_frame():
+    """t_x, t_y unit and orthogonal with t_x x t_y = n_z, for random normals (any length)."""
+    for n in random_unit_vectors(200):
+        t_x, t_y = contact_frames.tangents_from_normal(3.0 * n, contact_frames.HAND_Y)
+        assert_right_handed_orthonormal(t_x, t_y, n)
+        np.testing.assert_allclose(contact_frames.normal(t_x, t_y), n, atol=1e-12)
+
+
+@pytest.mark.parametrize("y_ref", contact_frames.FINGER_Y)
+def test_t_y_is_the_reference_axis_projected_on_the_tangent_plane(y_ref):
+    """t_y lies in the plane of n_z and the finger's y axis and points along it."""
+    for n in random_unit_vectors(200, seed=1):
+        if abs(n[1]) > 0.99:
+            continue
+        _, t_y = contact_frames.tangents_from_normal(n, y_ref)
+        assert t_y @ y_ref > 0
+        assert abs(np.cross(n, y_ref) @ t_y) < 1e-12
+
+
+def test_finger_y_axes_are_the_mounted_fingers_y_axes():
+    """FINGER_Y matches hand.FINGER_MOUNTS (finger 2 is finger 1 turned by pi about z)."""
+    from pinch_drake.hand import FINGER_MOUNTS
+
+    for y, X_HB in zip(contact_frames.FINGER_Y, FINGER_MOUNTS):
+        np.testing.assert_allclose(X_HB.rotation().matrix()[:, 1], y, atol=1e-12)
+
+
+def test_equilibrium_condition_3_is_consistent_on_a_wedge():
+    """Condition 3 asks sin(beta_phi) = (-1)^(i+1) t_xi . t1t2 for both fingers at once.
+
+    On the trapezoid's faces (30 and 15 deg from vertical) squeezed along x, that holds for a
+    nearly horizontal t1t2 with these frames; with t_y1 ~ t_y2 it would need a vertical one."""
+    n1 = np.array([np.cos(np.radians(30)), 0.0, -np.sin(np.radians(30))])
+    n2 = np.array([-np.cos(np.radians(15)), 0.0, -np.sin(np.radians(15))])
+    (t_x1, _), (t_x2, _) = (contact_frames.tangents_from_normal(n, y)
+                            for n, y in zip((n1, n2), contact_frames.FINGER_Y))
+    # (t_x1 + t_x2) . e = 0 with e in the x-z plane: e is perpendicular to t_x1 + t_x2.
+    s = t_x1 + t_x2
+    e = np.array([-s[2], 0.0, s[0]]) / np.hypot(s[0], s[2])
+    assert abs(e[0]) > 0.99
+
+
+def test_normal_along_hand_y_is_rejected():
+    """A normal parallel to the hand's y axis has no t_y: ValueError, not a NaN frame."""
+    with pytest.raises(ValueError, match="parallel"):
+        contact_frames.tangents_from_normal(np.array([0.0, -2.0, 0.0]), contact_frames.HAND_Y)
+
+
+def test_pack_and_unpack_are_inverse():
+    """The 12-vector layout is [t_x1, t_y1, t_x2, t_y2]."""
+    parts = [np.arange(3.0) + 3 * k for k in range(4)]
+    packed = contact_frames.pack(*parts)
+    np.testing.assert_array_equal(packed, np.arange(12.0))
+    for a, b in zip(contact_frames.unpack(packed), parts):
+        np.testing.assert_array_equal(a, b)
+
+
+def station_at_initial_grasp(scenario):
+    """(station, station context, plant, plant context) at the scenario's initial grasp."""
+    diagram = build_closed_loop(scenario)
+    context = diagram.CreateDefaultContext()
+    set_initial_conditions(diagram, context, scenario)
+    station = diagram.GetSubsystemByName("station")
+    plant = station.GetSubsystemByName("plant")
+    return station, station.GetMyContextFromRoot(context), plant, plant.GetMyContextFromRoot(context)
+
+
+class Grasp:
+    """The ground-truth contact frames and the geometry they should agree with."""
+
+    def __init__(self, scenario):
+        station, context, plant, plant_context = station_at_initial_grasp(scenario)
+        self.frames = station.GetOutputPort("contact_truth.contact_frames").Eval(context).copy()
+        self.distance = station.GetOutputPort("contact_truth.signed_distance").Eval(context).copy()
+        t_x1, t_y1, t_x2, t_y2 = contact_frames.unpack(self.frames)
+        self.t_x, self.t_y = (t_x1, t_x2), (t_y1, t_y2)
+        self.n_z = (np.cross(t_x1, t_y1), np.cross(t_x2, t_y2))
+        self.p_tip = tuple(
+            plant.GetFrameByName("tip_center", plant.GetModelInstanceByName(name))
+            .CalcPoseInWorld(plant_context).translation().copy() for name in FINGER_NAMES)
+        body = plant.GetBodyByName("object")
+        self.p_object = body.EvalPoseInWorld(plant_context).translation().copy()
+        query = station.GetOutputPort("query_object").Eval(context)
+        (geometry,) = plant.GetCollisionGeometriesForBody(body)
+
+        def object_distance(p):
+            (d,) = [d for d in query.ComputeSignedDistanceToPoint(p) if d.id_G == geometry]
+            return d.distance
+
+        self.object_distance = object_distance
+
+
+@pytest.fixture(scope="module")
+def sim_cube():
+    return Grasp(load_scenario("sim_cube"))
+
+
+def cube_grasp(rpy_deg, tip1, tip2):
+    scenario = load_scenario("sim_cube")
+    return Grasp(dc.replace(
+        scenario,
+        object=dc.replace(scenario.object, shape="cube", position=[0.0, 0.0, 0.0],
+                          rpy_deg=rpy_deg),
+        initial=dc.replace(scenario.initial, tip1=tip1, tip2=tip2, q=None)))
+
+
+@pytest.fixture(scope="module")
+def antipodal():
+    return cube_grasp([0.0, 0.0, 0.0], [-0.04, 0.0, 0.0], [0.04, 0.0, 0.0])
+
+
+TILT_RPY_DEG = [6.0, -8.0, 12.0]
+
+
+@pytest.fixture(scope="module")
+def tilted():
+    return cube_grasp(TILT_RPY_DEG, [-0.04, 0.004, 0.005], [0.04, -0.003, -0.004])
+
+
+def test_ground_truth_frames_are_right_handed_orthonormal(sim_cube):
+    """Each tip's (t_x, t_y, t_x x t_y) from contact_truth is a rotation."""
+    for t_x, t_y, n_z in zip(sim_cube.t_x, sim_cube.t_y, sim_cube.n_z):
+        assert_right_handed_orthonormal(t_x, t_y, n_z, atol=1e-9)
+
+
+@pytest.mark.parametrize("grasp", ["sim_cube", "tilted"])
+def test_ground_truth_normal_points_from_tip_centre_into_object(grasp, request):
+    """n_z . (p_object - p_tip) > 0 for both tips (bundled sim_cube and a tilted cube)."""
+    g = request.getfixturevalue(grasp)
+    for n_z, p_tip in zip(g.n_z, g.p_tip):
+        assert n_z @ (g.p_object - p_tip) > 0
+
+
+@pytest.mark.parametrize("grasp", ["sim_cube", "tilted"])
+def test_contact_point_p_tip_plus_r_n_z_lies_on_the_object_surface(grasp, request):
+    """p_tip + r n_z is within 1 mm of the object's surface (the contact point of eq. cons)."""
+    g = request.getfixturevalue(grasp)
+    for n_z, p_tip in zip(g.n_z, g.p_tip):
+        assert abs(g.object_distance(p_tip + TIP_RADIUS * n_z)) < 1e-3
+
+
+def test_ground_truth_normal_is_the_inward_face_normal_of_a_tilted_cube(tilted):
+    """On a cube rotated by rpy (6, -8, 12) deg, n_z1 = +x_object and n_z2 = -x_object."""
+    from pydrake.math import RollPitchYaw
+
+    x_object = RollPitchYaw(np.radians(TILT_RPY_DEG)).ToRotationMatrix().matrix()[:, 0]
+    np.testing.assert_allclose(tilted.n_z[0], x_object, atol=1e-6)
+    np.testing.assert_allclose(tilted.n_z[1], -x_object, atol=1e-6)
+    assert tilted.t_y[0] @ tilted.t_y[1] < -0.9
+
+
+def test_t_y_point_opposite_ways(sim_cube):
+    """t_y1 . t_y2 < -0.9 at the sim_cube initial grasp (each finger's own y axis)."""
+    assert sim_cube.t_y[0] @ sim_cube.t_y[1] < -0.9
+
+
+def test_initial_grasp_is_in_contact(sim_cube):
+    """contact_truth.signed_distance is negative for both tips at the start."""
+    assert np.all(sim_cube.distance < 0)
+
+
+def test_antipodal_grasp_has_equal_t_x(antipodal):
+    """Unrotated cube, tips at (-+0.04, 0, 0): n_z1 ~ +x, n_z2 ~ -x, t_x1 ~ t_x2, t_y1 ~ -t_y2."""
+    assert antipodal.n_z[0] @ [1.0, 0.0, 0.0] > 0.99
+    assert antipodal.n_z[1] @ [-1.0, 0.0, 0.0] > 0.99
+    assert antipodal.t_x[0] @ antipodal.t_x[1] > 0.99
+    assert antipodal.t_y[0] @ antipodal.t_y[1] < -0.99
+    assert np.all(antipodal.distance < 0)
