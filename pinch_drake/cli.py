@@ -62,7 +62,9 @@ def _summary(m: dict) -> str:
         f"{m['final_object_speed']['angular']:.2e} rad/s",
         f"  beta residuals         psi {m['beta_residual_deg']['psi']:.3f} deg, "
         f"phi {m['beta_residual_deg']['phi']:.3f} deg",
-    ])
+        f"  slip at the contacts   {m['slip_speed_m_s'][0]:.1e} m/s, {m['slip_speed_m_s'][1]:.1e} m/s",
+    ] + ([f"  not met                {', '.join(m['failed_criteria'])}"]
+         if m["failed_criteria"] else []))
 
 
 def cmd_simulate(args) -> int:

@@ -12,7 +12,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, EventStatus
 
 from pinch_drake.diagram import LOGGED, build_closed_loop
-from pinch_drake.hand import JOINTS_PER_FINGER
+from pinch_drake.hand import FINGER_NAMES, JOINTS_PER_FINGER
 from pinch_drake.initial import solve_finger_ik, tip_targets_in_contact
 from pinch_drake.scenario import Scenario, perturbed
 
@@ -46,7 +46,7 @@ def set_initial_conditions(diagram: Diagram, context, scenario: Scenario) -> np.
         (object_geometry,) = plant.GetCollisionGeometriesForBody(object_body)
         targets = tip_targets_in_contact(scenario, query, object_geometry)
         q = solve_finger_ik(controller.plant, controller.tip_frames, targets)
-    for k, name in enumerate(("finger1", "finger2")):
+    for k, name in enumerate(FINGER_NAMES):
         instance = plant.GetModelInstanceByName(name)
         plant.SetPositions(plant_context, instance,
                            q[k * JOINTS_PER_FINGER:(k + 1) * JOINTS_PER_FINGER])

@@ -29,8 +29,8 @@ SCENE_PATHS = [
     "scene/cube/object/cube/visual",
 ]
 CONTACT_PATHS = [
-    "contact_forces/hydroelastic/finger1.link3+object/force_C_W",
-    "contact_forces/hydroelastic/finger2.link3+object/force_C_W",
+    "contact_forces/point/finger1.link3+object/cylinder",
+    "contact_forces/point/finger2.link3+object/cylinder",
 ]
 
 

@@ -5,8 +5,8 @@ import pytest
 
 from pinch_drake.analysis.equilibrium import equilibrium_series
 from pinch_drake.analysis.metrics import compute_metrics
-from pinch_drake.analysis.storage import (contact_energy_bound, joint_dissipation,
-                                          storage_function)
+from pinch_drake.analysis.storage import (contact_elastic_energy, contact_energy_bound,
+                                          joint_dissipation, storage_function)
 from pinch_drake.scenario import load_scenario
 from pinch_drake.simulation import simulate
 
@@ -38,12 +38,18 @@ def test_bundled_scenarios_start_away_from_parallel():
 
 
 def test_storage_function_decreases_up_to_contact_energy(cube_run):
-    """V(t) <= V(s) + B(s) for all s <= t, where B bounds the elastic energy in the contacts."""
+    """V alone may rise by what the compliant contacts give back; V + their elastic energy E_c
+    never rises, and V(t) <= V(s) + B(s) with the generic bound B >= E_c (from the first sample
+    with contact results)."""
     V = storage_function(cube_run)
-    B = contact_energy_bound(cube_run)
-    excess = V - np.minimum.accumulate(V + B)
-    assert excess.max() <= 1e-6, f"V rose {excess.max():.2e} J above the contact-energy bound"
-    assert V[-1] < V[1]  # and it does dissipate
+    E_c = contact_elastic_energy(cube_run)
+    total = V + E_c
+    assert np.max(total - np.minimum.accumulate(total)) <= 1e-9
+    rise_of_V = np.max(V - np.minimum.accumulate(V))
+    assert 0 < rise_of_V <= E_c.max() < 0.01 * V[0]  # the contact term is real but small
+    B = contact_energy_bound(cube_run)[1:]
+    assert np.max(V[1:] - np.minimum.accumulate(V[1:] + B)) <= 0
+    assert V[-1] < V[0]  # and it does dissipate
 
 
 def test_joint_damping_accounts_for_most_of_the_energy_lost(cube_run):

@@ -4,8 +4,9 @@ V = 1/2 x'^T M_s x' + f_d |p_t2 - p_t1| + r f_d (1 - cos phi + 1 - cos psi)
 W = sum_j k_vj q_j'^2 (+ the spin friction and contact losses of the sim station)
 
 In the sim station the contact is compliant: the tips penetrate the object by delta_i = -d_i and
-store elastic energy V leaves out. For a stiffening contact law that energy is at most
-B = sum_i |f_i| delta_i, the bound `contact_energy_bound` returns.
+store elastic energy V leaves out. For point contact that energy is 1/2 k delta_i^2 exactly
+(`contact_elastic_energy`); for any stiffening contact law it is at most B = sum_i |f_i| delta_i
+(`contact_energy_bound`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 from pinch_drake.analysis.equilibrium import tip_positions
 from pinch_drake.hand import NUM_JOINTS
 from pinch_drake.simulation import SimulationLog
-from pinch_drake.station.sim import analysis_plant
+from pinch_drake.station.sim import RIGID_POINT_STIFFNESS, analysis_plant
 
 
 def kinetic_energy(log: SimulationLog) -> np.ndarray:
@@ -54,3 +55,13 @@ def contact_energy_bound(log: SimulationLog) -> np.ndarray:
     f = log.signals["contact_forces"]
     depth = np.maximum(0.0, -log.signals["signed_distance"])
     return np.linalg.norm(f[:3], axis=0) * depth[0] + np.linalg.norm(f[3:], axis=0) * depth[1]
+
+
+def contact_elastic_energy(log: SimulationLog) -> np.ndarray:
+    """sum_i 1/2 k delta_i^2 [J] of point contact, k the tip and object stiffnesses in series."""
+    if log.scenario.plant.contact_model != "point":
+        raise ValueError("the exact elastic energy is known for point contact only; "
+                         "use contact_energy_bound")
+    k = 1.0 / (1.0 / log.scenario.contact.point_stiffness + 1.0 / RIGID_POINT_STIFFNESS)
+    depth = np.maximum(0.0, -log.signals["signed_distance"])
+    return 0.5 * k * np.sum(depth**2, axis=0)
