@@ -1,7 +1,11 @@
 """Full-length convergence runs: each object from its bundled start and from seeded jittered starts.
 
-    python benchmarks/bench_convergence.py [--seeds 20] [--workers 2] [--json FILE] [--runs FILE]
+    python benchmarks/bench_convergence.py [--seeds 20] [--tip-jitter M] [--object-jitter-deg D]
+                                           [--workers 2] [--json FILE] [--runs FILE]
 
+The jittered starts move each tip target by up to --tip-jitter on each axis (default 3 mm: the
+joint angles change by up to ~0.1 rad, the tips stay in contact) and, with --object-jitter-deg,
+also tilt the object.
 Prints, per object, how many runs meet issue #2's criteria within the scenario's duration, the
 settle times, and for every run that does not, which criteria fail at the end. Every figure comes
 from `compute_metrics` on the logged run. ``--runs`` appends one JSON line per finished run.
@@ -23,16 +27,15 @@ from pinch_drake.scenario import load_scenario
 from pinch_drake.simulation import SimulationError, simulate
 
 OBJECTS = ("sim_cube", "sim_trapezoid", "sim_sphere")
-TIP_JITTER = 0.003  # m, on each axis of each tip target
-OBJECT_JITTER_DEG = 3.0  # on each of roll, pitch, yaw
 
 
-def run_one(name: str, seed: int | None, duration: float | None) -> dict:
+def run_one(name: str, seed: int | None, duration: float | None, tip_jitter: float,
+            object_jitter_deg: float) -> dict:
     scenario = load_scenario(name)
     if seed is not None:
         scenario.seed = seed
-        scenario.initial.tip_jitter = TIP_JITTER
-        scenario.initial.object_jitter_deg = OBJECT_JITTER_DEG
+        scenario.initial.tip_jitter = tip_jitter
+        scenario.initial.object_jitter_deg = object_jitter_deg
     try:
         metrics = compute_metrics(simulate(scenario, duration=duration, progress=False))
     except SimulationError as e:
@@ -45,6 +48,8 @@ def main() -> int:
     parser.add_argument("--objects", nargs="+", default=list(OBJECTS))
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--duration", type=float, help="simulated s (default: the scenario's)")
+    parser.add_argument("--tip-jitter", type=float, default=0.003, help="m (default 0.003)")
+    parser.add_argument("--object-jitter-deg", type=float, default=0.0)
     parser.add_argument("--workers", type=int, default=os.cpu_count())
     parser.add_argument("--json", metavar="FILE")
     parser.add_argument("--runs", metavar="FILE", help="append one JSON line per run")
@@ -54,7 +59,8 @@ def main() -> int:
     start = time.perf_counter()
     results = []
     with ProcessPoolExecutor(args.workers) as pool:
-        futures = [pool.submit(run_one, name, seed, args.duration) for name, seed in jobs]
+        futures = [pool.submit(run_one, name, seed, args.duration, args.tip_jitter,
+                               args.object_jitter_deg) for name, seed in jobs]
         for future in as_completed(futures):
             r = future.result()
             results.append(r)
@@ -67,8 +73,8 @@ def main() -> int:
                   flush=True)
     wall = time.perf_counter() - start
 
-    summary = {"wall_time_s": wall, "workers": args.workers, "tip_jitter_m": TIP_JITTER,
-               "object_jitter_deg": OBJECT_JITTER_DEG, "objects": {}}
+    summary = {"wall_time_s": wall, "workers": args.workers, "tip_jitter_m": args.tip_jitter,
+               "object_jitter_deg": args.object_jitter_deg, "objects": {}}
     print(f"\n{len(results)} runs in {wall:.0f} s with {args.workers} workers")
     for name in args.objects:
         runs = [r for r in results if r["object"] == name]

@@ -15,21 +15,28 @@ MAX_TARGET_MOVE = 0.01  # m: how far a tip target may be from where it touches t
 def tip_targets_in_contact(scenario: Scenario, query_object, object_geometry) -> list[np.ndarray]:
     """Moves each ``initial.tip`` target along the object's closest-point normal so that the tip
     sphere penetrates the object by ``initial.penetration``."""
-    depth = scenario.initial.penetration
     targets = []
     for i, target in enumerate((scenario.initial.tip1, scenario.initial.tip2)):
         (closest,) = [d for d in query_object.ComputeSignedDistanceToPoint(np.asarray(target))
                       if d.id_G == object_geometry]
         p_WN = query_object.GetPoseInWorld(object_geometry) @ closest.p_GN
-        touching = p_WN + (TIP_RADIUS - depth) * closest.grad_W
-        move = np.linalg.norm(touching - target)
-        if move > MAX_TARGET_MOVE:
-            raise ScenarioError(
-                f"initial.tip{i + 1}: target {np.round(target, 4).tolist()} m is "
-                f"{1e3 * move:.0f} mm from a tip position touching the object "
-                f"(at most {1e3 * MAX_TARGET_MOVE:.0f} mm)")
-        targets.append(touching)
+        targets.append(touching_target(i, target, p_WN, closest.grad_W,
+                                       scenario.initial.penetration))
     return targets
+
+
+def touching_target(i: int, target, surface_point, outward_normal, depth: float) -> np.ndarray:
+    """The tip centre touching the object at surface_point with the given penetration.
+
+    Raises ScenarioError naming ``initial.tip<i+1>`` if that is far from the user's target."""
+    touching = surface_point + (TIP_RADIUS - depth) * outward_normal
+    move = np.linalg.norm(touching - np.asarray(target))
+    if move > MAX_TARGET_MOVE:
+        raise ScenarioError(
+            f"initial.tip{i + 1}: target {np.round(target, 4).tolist()} m is "
+            f"{1e3 * move:.0f} mm from a tip position touching the object "
+            f"(at most {1e3 * MAX_TARGET_MOVE:.0f} mm)")
+    return touching
 
 
 def solve_finger_ik(finger_plant, tip_frames, targets) -> np.ndarray:

@@ -1,0 +1,416 @@
+"""Station 2: the paper's ideal model, rigid tips rolling without slip on a rigid object.
+
+The dynamics are eqs. (sys1)-(sys2) under the constraints (cons): per finger i, the contact
+constraint D_i (normal, multiplier f_i) and the rolling constraint A_i (the two tangents,
+multipliers lambda_i = [lambda_xi, lambda_yi]), with the spin friction K_s Q_s w_rel_i about the
+interaction line c1c2 and no gravity (assumption iv). The fingers' M_i, C_i q_i' come from the
+fingers-only plant (reflected rotor inertia included); the object's M = diag(m I3, I_o) from its
+SDF inertia, with the gyroscopic term w_o x I_o w_o of a rigid body (zero for the cube and the
+sphere).
+
+Continuous state x = [q (8); v (8); p_o (3); quat_o (4, wxyz); v_o (3); w_o (3)], everything in
+the hand frame H. The generalised velocity is nu = [v; v_o; w_o] (14). Each derivative solves the
+KKT system
+
+    [M_s  G^T] [nu' ]   [tau - C v - spin terms          ]
+    [G    0  ] [lamb] = [-G' nu - 2 zeta/T G nu - e / T^2 ],
+
+G (6 x 14) stacking rows [n_z; t_x; t_y]^T (v_tip - v_object) at each contact point, i.e. the
+rows D_i, A_i of eq. (cons), and e the penetration -d of each tip sphere on its normal row
+(Baumgarte stabilisation). G' nu is a forward difference of G nu along the configuration
+velocity. The multipliers are then [f_i, lambda_xi, lambda_yi] of eq. (sys1), and the force tip i
+applies to the object is n_zi f_i + t_xi lambda_xi + t_yi lambda_yi.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Box as DrakeBox
+from pydrake.geometry import Convex, Ellipsoid as DrakeEllipsoid, Mesh, SceneGraph
+from pydrake.geometry import Sphere as DrakeSphere
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import (BasicVector, Diagram, DiagramBuilder, LeafSystem,
+                                       ValueProducer)
+from pydrake.systems.primitives import MatrixGain, Multiplexer
+
+from pinch_drake import contact_frames
+from pinch_drake.contact_frames import cross
+from pinch_drake.hand import (NUM_JOINTS, TIP_RADIUS, finger_state_selector, make_finger_plant,
+                              tip_frames)
+from pinch_drake.initial import solve_finger_ik, touching_target
+from pinch_drake.resources import model_path
+from pinch_drake.scenario import Scenario, ScenarioError
+from pinch_drake.station.convex import Box, ConvexPolytope, ConvexShape, Ellipsoid, Sphere
+from pinch_drake.station.sim import analysis_plant, object_pose
+
+NUM_STATES = 2 * NUM_JOINTS + 13
+NUM_VELOCITIES = NUM_JOINTS + 6
+BAUMGARTE_TIME = 0.005  # s: T of the constraint stabilisation
+BAUMGARTE_DAMPING = 1.0  # zeta
+DIFFERENCE_STEP = 1e-6  # s: the step of the forward difference that gives G' nu
+MANIFOLD_TOLERANCE = 1e-6  # m: how far the initial tips may be from the object's surface
+
+# Slices of the continuous state.
+Q, V = slice(0, NUM_JOINTS), slice(NUM_JOINTS, 2 * NUM_JOINTS)
+P_O, QUAT_O = slice(16, 19), slice(19, 23)
+V_O, W_O = slice(23, 26), slice(26, 29)
+
+
+def skew(a: np.ndarray) -> np.ndarray:
+    """The matrix a^ with a^ b = a x b."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def quaternion_to_rotation(quat: np.ndarray) -> np.ndarray:
+    """The rotation matrix of the quaternion [w, x, y, z] (normalised first)."""
+    w, x, y, z = quat / math.sqrt(quat @ quat)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def quaternion_rate(quat: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """quat' = 1/2 [0; w] (x) quat for the angular velocity w in the fixed frame."""
+    return 0.5 * np.concatenate([[-(w @ quat[1:])], quat[0] * w + cross(w, quat[1:])])
+
+
+def rotation_exp(w: np.ndarray) -> np.ndarray:
+    """exp(w^), the rotation by |w| about w."""
+    angle = math.sqrt(w @ w)
+    if angle < 1e-12:
+        return np.eye(3) + skew(w)
+    K = skew(w / angle)
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+@dc.dataclass(frozen=True)
+class ObjectModel:
+    """The rigid object: mass, rotational inertia about its centre of mass (the body origin) in
+    the body frame B, and its surface, posed in B by X_BG."""
+
+    mass: float
+    inertia: np.ndarray
+    shape: ConvexShape
+    X_BG: RigidTransform
+
+    def closest(self, R_HB, p_HB, p_H):
+        """(c, n, d) of ``ConvexShape.closest`` for the hand-frame point p_H, in the hand frame."""
+        R_BG, p_BG = self.X_BG.rotation().matrix(), self.X_BG.translation()
+        R_HG, p_HG = R_HB @ R_BG, R_HB @ p_BG + p_HB
+        c, n, d = self.shape.closest(R_HG.T @ (p_H - p_HG))
+        return R_HG @ c + p_HG, R_HG @ n, d
+
+
+def shape_from_drake(shape) -> ConvexShape:
+    """The closest-point shape of a Drake collision shape (box, sphere, ellipsoid, convex mesh)."""
+    if isinstance(shape, DrakeBox):
+        return Box(0.5 * shape.size())
+    if isinstance(shape, DrakeSphere):
+        return Sphere(shape.radius())
+    if isinstance(shape, DrakeEllipsoid):
+        return Ellipsoid([shape.a(), shape.b(), shape.c()])
+    if isinstance(shape, (Convex, Mesh)):
+        return ConvexPolytope.from_obj(shape.source().path(), shape.scale3())
+    raise ValueError(f"reference station: unsupported object shape {type(shape).__name__}")
+
+
+def load_object_model(shape_name: str) -> ObjectModel:
+    """Mass, inertia and collision shape of ``models/sdf/<shape_name>.sdf``."""
+    plant = MultibodyPlant(time_step=0.0)
+    scene_graph = SceneGraph()
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    (model,) = Parser(plant).AddModels(str(model_path(f"sdf/{shape_name}.sdf")))
+    plant.Finalize()
+    body = plant.GetBodyByName("object", model)
+    if np.linalg.norm(body.default_com()) > 1e-9:
+        raise ValueError(f"{shape_name}.sdf: the reference station needs the body frame at the "
+                         f"centre of mass (it is at {body.default_com().tolist()})")
+    geometries = plant.GetCollisionGeometriesForBody(body)
+    if len(geometries) != 1:
+        raise ValueError(f"{shape_name}.sdf: needs exactly one collision geometry, "
+                         f"got {len(geometries)}")
+    inspector = scene_graph.model_inspector()
+    return ObjectModel(
+        mass=body.default_mass(),
+        inertia=body.default_rotational_inertia().CopyToFullMatrix3(),
+        shape=shape_from_drake(inspector.GetShape(geometries[0])),
+        X_BG=inspector.GetPoseInFrame(geometries[0]))
+
+
+@dc.dataclass
+class Contacts:
+    """The contact kinematics at one configuration, finger 1 first, hand frame."""
+
+    J: tuple  # the two 6 x 8 spatial-velocity Jacobians [J_w; J_v] of the tip centres
+    c: tuple  # closest points on the object
+    n_z: tuple  # normals from the tip into the object
+    t_x: tuple
+    t_y: tuple
+    d: np.ndarray  # signed distances of the tip spheres to the object
+    G: np.ndarray  # 6 x 14: per finger the rows D_i (n_z) and A_i (t_x, t_y) of eq. (cons)
+
+
+class ReferenceDynamics(LeafSystem):
+    """The constrained dynamics of eqs. (sys1), (sys2), (cons); see the module docstring.
+
+    Input: ``fingers.torque_commanded`` [u1; u2]. Outputs: ``fingers.state_measured``
+    [q1; q2; v1; v2]; ``fingers.torque_measured`` (= the command); ``contact_frames``
+    [t_x1, t_y1, t_x2, t_y2]; ``contact_forces`` [f_1; f_2] on the object; ``contact_points``
+    [c_1; c_2]; ``signed_distance`` [d_1, d_2]; ``multipliers`` [f_1, f_2, lambda_x1, lambda_y1,
+    lambda_x2, lambda_y2]; ``object_state`` [p_o (3); quat_o (4, wxyz); w_o (3); v_o (3)].
+    """
+
+    def __init__(self, object_model: ObjectModel, spin_friction: float,
+                 tip_radius: float = TIP_RADIUS):
+        super().__init__()
+        self.plant, instances = make_finger_plant()
+        self.tip_frames = tip_frames(self.plant, instances)
+        self._plant_context = self.plant.CreateDefaultContext()
+        self.object = object_model
+        self._K_s = spin_friction
+        self._r = tip_radius
+        self._torque = self.DeclareVectorInputPort("fingers.torque_commanded", NUM_JOINTS)
+        self.DeclareContinuousState(NUM_STATES)
+        state = {self.all_state_ticket()}
+        new = AbstractValue.Make(()).Clone
+        self._contacts = self.DeclareCacheEntry(
+            "contacts", ValueProducer(allocate=new, calc=self._calc_contacts), state)
+        self._dynamics = self.DeclareCacheEntry(
+            "dynamics", ValueProducer(allocate=new, calc=self._calc_dynamics),
+            state | {self._torque.ticket()})
+        contacts, dynamics = {self._contacts.ticket()}, {self._dynamics.ticket()}
+        self.DeclareVectorOutputPort("fingers.state_measured", 2 * NUM_JOINTS,
+                                     self._calc_finger_state, state)
+        self.DeclareVectorOutputPort("fingers.torque_measured", NUM_JOINTS,
+                                     self._calc_torque, {self._torque.ticket()})
+        self.DeclareVectorOutputPort("contact_frames", 12, self._calc_frames, contacts)
+        self.DeclareVectorOutputPort("contact_forces", 6, self._calc_forces, dynamics)
+        self.DeclareVectorOutputPort("contact_points", 6, self._calc_points, contacts)
+        self.DeclareVectorOutputPort("signed_distance", 2, self._calc_distance, contacts)
+        self.DeclareVectorOutputPort("multipliers", 6, self._calc_multipliers, dynamics)
+        self.DeclareVectorOutputPort("object_state", 13, self._calc_object_state, state)
+
+    # Kinematics.
+
+    def contacts_at(self, q, p_o, R_o) -> Contacts:
+        """Tip Jacobians, closest points, contact frames and G at the configuration q, p_o, R_o."""
+        self.plant.SetPositions(self._plant_context, q)
+        world = self.plant.world_frame()
+        J, c, n_z, t_x, t_y, d = [], [], [], [], [], np.zeros(2)
+        G = np.zeros((6, NUM_VELOCITIES))
+        for i, frame in enumerate(self.tip_frames):
+            J_i = self.plant.CalcJacobianSpatialVelocity(
+                self._plant_context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
+            p_i = frame.CalcPoseInWorld(self._plant_context).translation()
+            c_i, n_out, dist = self.object.closest(R_o, p_o, p_i)
+            n_i = -n_out
+            tx_i, ty_i = contact_frames.tangents_from_normal(n_i, contact_frames.FINGER_Y[i])
+            E = np.array([n_i, tx_i, ty_i])
+            # Velocity of the tip's material point at p_t + r n_z, minus the object's at c_i.
+            J_c = J_i[3:] - self._r * skew(n_i) @ J_i[:3]
+            rows = slice(3 * i, 3 * i + 3)
+            G[rows, :NUM_JOINTS] = E @ J_c
+            G[rows, NUM_JOINTS:NUM_JOINTS + 3] = -E
+            G[rows, NUM_JOINTS + 3:] = E @ skew(c_i - p_o)
+            J.append(J_i)
+            c.append(c_i)
+            n_z.append(n_i)
+            t_x.append(tx_i)
+            t_y.append(ty_i)
+            d[i] = dist - self._r
+        return Contacts(tuple(J), tuple(c), tuple(n_z), tuple(t_x), tuple(t_y), d, G)
+
+    def _calc_contacts(self, context, value) -> None:
+        x = context.get_continuous_state_vector().CopyToVector()
+        value.set_value(self.contacts_at(x[Q], x[P_O], quaternion_to_rotation(x[QUAT_O])))
+
+    # Dynamics.
+
+    def _calc_dynamics(self, context, value) -> None:
+        """(nu', multipliers) from the KKT system of the module docstring."""
+        x = context.get_continuous_state_vector().CopyToVector()
+        q, v, p_o, w_o = x[Q], x[V], x[P_O], x[W_O]
+        R_o = quaternion_to_rotation(x[QUAT_O])
+        nu = np.concatenate([v, x[V_O], w_o])
+        k = self._contacts.Eval(context)
+
+        self.plant.SetPositionsAndVelocities(self._plant_context, np.concatenate([q, v]))
+        M_s = np.zeros((NUM_VELOCITIES, NUM_VELOCITIES))
+        M_s[:NUM_JOINTS, :NUM_JOINTS] = self.plant.CalcMassMatrix(self._plant_context)
+        M_s[NUM_JOINTS:NUM_JOINTS + 3, NUM_JOINTS:NUM_JOINTS + 3] = self.object.mass * np.eye(3)
+        I_o = R_o @ self.object.inertia @ R_o.T
+        M_s[NUM_JOINTS + 3:, NUM_JOINTS + 3:] = I_o
+        rhs = np.zeros(NUM_VELOCITIES)
+        rhs[:NUM_JOINTS] = (self._torque.Eval(context)
+                            - self.plant.CalcBiasTerm(self._plant_context))
+        rhs[NUM_JOINTS + 3:] = -cross(w_o, I_o @ w_o)
+        if self._K_s > 0:  # K_s Q_s w_rel_i: on tip i in eq. (sys1), on the object in eq. (sys2)
+            line = k.c[1] - k.c[0]
+            u = line / math.sqrt(line @ line)
+            for J_i in k.J:
+                tau = self._K_s * u * (u @ (J_i[:3] @ v - w_o))
+                rhs[:NUM_JOINTS] -= J_i[:3].T @ tau
+                rhs[NUM_JOINTS + 3:] += tau
+
+        # G' nu by a forward difference along the configuration velocity.
+        h = DIFFERENCE_STEP
+        G_ahead = self.contacts_at(q + h * v, p_o + h * x[V_O], rotation_exp(h * w_o) @ R_o).G
+        G_dot_nu = (G_ahead - k.G) @ nu / h
+        penetration = np.zeros(6)
+        penetration[[0, 3]] = -k.d
+        T, zeta = BAUMGARTE_TIME, BAUMGARTE_DAMPING
+        b = -G_dot_nu - (2 * zeta / T) * (k.G @ nu) - penetration / T**2
+
+        kkt = np.zeros((NUM_VELOCITIES + 6, NUM_VELOCITIES + 6))
+        kkt[:NUM_VELOCITIES, :NUM_VELOCITIES] = M_s
+        kkt[:NUM_VELOCITIES, NUM_VELOCITIES:] = k.G.T
+        kkt[NUM_VELOCITIES:, :NUM_VELOCITIES] = k.G
+        solution = np.linalg.solve(kkt, np.concatenate([rhs, b]))
+        value.set_value((solution[:NUM_VELOCITIES], solution[NUM_VELOCITIES:]))
+
+    def DoCalcTimeDerivatives(self, context, derivatives) -> None:
+        x = context.get_continuous_state_vector().CopyToVector()
+        accel, _ = self._dynamics.Eval(context)
+        quat = x[QUAT_O] / math.sqrt(x[QUAT_O] @ x[QUAT_O])
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate([
+            x[V], accel[:NUM_JOINTS], x[V_O], quaternion_rate(quat, x[W_O]),
+            accel[NUM_JOINTS:]]))
+
+    # Outputs.
+
+    def _calc_finger_state(self, context, output: BasicVector) -> None:
+        output.SetFromVector(context.get_continuous_state_vector().CopyToVector()[:2 * NUM_JOINTS])
+
+    def _calc_torque(self, context, output: BasicVector) -> None:
+        output.SetFromVector(self._torque.Eval(context))
+
+    def _calc_frames(self, context, output: BasicVector) -> None:
+        k = self._contacts.Eval(context)
+        output.SetFromVector(contact_frames.pack(k.t_x[0], k.t_y[0], k.t_x[1], k.t_y[1]))
+
+    def _calc_forces(self, context, output: BasicVector) -> None:
+        k = self._contacts.Eval(context)
+        _, lam = self._dynamics.Eval(context)
+        output.SetFromVector(np.concatenate([
+            k.n_z[i] * lam[3 * i] + k.t_x[i] * lam[3 * i + 1] + k.t_y[i] * lam[3 * i + 2]
+            for i in range(2)]))
+
+    def _calc_points(self, context, output: BasicVector) -> None:
+        output.SetFromVector(np.concatenate(self._contacts.Eval(context).c))
+
+    def _calc_distance(self, context, output: BasicVector) -> None:
+        output.SetFromVector(self._contacts.Eval(context).d)
+
+    def _calc_multipliers(self, context, output: BasicVector) -> None:
+        _, lam = self._dynamics.Eval(context)
+        output.SetFromVector(lam[[0, 3, 1, 2, 4, 5]])
+
+    def _calc_object_state(self, context, output: BasicVector) -> None:
+        x = context.get_continuous_state_vector().CopyToVector()
+        quat = x[QUAT_O] / math.sqrt(x[QUAT_O] @ x[QUAT_O])
+        output.SetFromVector(np.concatenate([x[P_O], quat, x[W_O], x[V_O]]))
+
+
+def sim_plant_state_matrix(scenario: Scenario) -> np.ndarray:
+    """S with the sim station's ``plant_state`` = S [fingers.state_measured; object_state]."""
+    plant, fingers = analysis_plant(scenario)
+    nq = plant.num_positions()
+    body = plant.GetBodyByName("object")
+    q0, v0 = body.floating_positions_start(), nq + body.floating_velocities_start_in_v()
+    S = np.zeros((nq + plant.num_velocities(), 2 * NUM_JOINTS + 13))
+    S[:, :2 * NUM_JOINTS] = finger_state_selector(plant, fingers).T
+    # The floating joint's q = [quat (wxyz); p], v = [w; v]; object_state = [p; quat; w; v].
+    for rows, start, size in ((q0, 3, 4), (q0 + 4, 0, 3), (v0, 7, 3), (v0 + 3, 10, 3)):
+        S[rows:rows + size, 2 * NUM_JOINTS + start:2 * NUM_JOINTS + start + size] = np.eye(size)
+    return S
+
+
+def make_reference_station(scenario: Scenario) -> Diagram:
+    """The reference station: the ``fingers.*`` ports shared with every station, the
+    ``contact_truth.*`` cheat ports of the sim station (same conventions; ``contact_forces`` from
+    the multipliers), ``plant_state`` in the layout of the sim station's plant, and the cheat
+    ports ``multipliers`` and ``object_state`` (see ReferenceDynamics). Set its initial state
+    with ``set_reference_initial_state``. The state is continuous: Drake's default integrator
+    (RK3, accuracy 1e-4) keeps the tips within 1e-9 m of the surface on the bundled scenarios."""
+    builder = DiagramBuilder()
+    dynamics = builder.AddNamedSystem("reference_dynamics", ReferenceDynamics(
+        load_object_model(scenario.object.shape), scenario.contact.spin_friction))
+    state = builder.AddNamedSystem("plant_state_mux", Multiplexer([2 * NUM_JOINTS, 13]))
+    builder.Connect(dynamics.GetOutputPort("fingers.state_measured"), state.get_input_port(0))
+    builder.Connect(dynamics.GetOutputPort("object_state"), state.get_input_port(1))
+    layout = builder.AddNamedSystem("plant_state", MatrixGain(sim_plant_state_matrix(scenario)))
+    builder.Connect(state.get_output_port(), layout.get_input_port())
+    builder.ExportOutput(layout.get_output_port(), "plant_state")
+    builder.ExportInput(dynamics.GetInputPort("fingers.torque_commanded"),
+                        "fingers.torque_commanded")
+    for name in ("fingers.state_measured", "fingers.torque_measured", "multipliers",
+                 "object_state"):
+        builder.ExportOutput(dynamics.GetOutputPort(name), name)
+    for name in ("contact_frames", "contact_forces", "contact_points", "signed_distance"):
+        builder.ExportOutput(dynamics.GetOutputPort(name), f"contact_truth.{name}")
+    station = builder.Build()
+    station.set_name("station")
+    return station
+
+
+def reference_tip_targets(scenario: Scenario, dynamics: ReferenceDynamics) -> list[np.ndarray]:
+    """Each ``initial.tip`` target moved to touch the object at zero penetration: c + r n."""
+    X_HB = object_pose(scenario)
+    R, p = X_HB.rotation().matrix(), X_HB.translation()
+    targets = []
+    for i, target in enumerate((scenario.initial.tip1, scenario.initial.tip2)):
+        c, n, _ = dynamics.object.closest(R, p, np.asarray(target, dtype=float))
+        targets.append(touching_target(i, target, c, n, depth=0.0))
+    return targets
+
+
+def polish_ik(dynamics: ReferenceDynamics, q: np.ndarray, targets) -> np.ndarray:
+    """Gauss-Newton steps (minimum norm) on the tip positions, from solve_finger_ik's answer
+    (within its 1e-5 m tolerance) to round-off: a gap left at t = 0 would be closed by the
+    stabilisation with work f_i d_i that the storage function does not account for."""
+    plant, context = dynamics.plant, dynamics.plant.CreateDefaultContext()
+    world = plant.world_frame()
+    q = q.copy()
+    for _ in range(5):
+        plant.SetPositions(context, q)
+        for frame, target in zip(dynamics.tip_frames, targets):
+            error = target - frame.CalcPoseInWorld(context).translation()
+            J_v = plant.CalcJacobianTranslationalVelocity(
+                context, JacobianWrtVariable.kQDot, frame, np.zeros(3), world, world)
+            q += np.linalg.pinv(J_v) @ error
+    return q
+
+
+def set_reference_initial_state(station: Diagram, context, scenario: Scenario) -> np.ndarray:
+    """Puts the reference station (in the root ``context``) at rest in the scenario's grasp:
+    object at ``object.position``/``rpy_deg``, fingers at ``initial.q`` or solved by IK for the
+    tip targets. Raises ScenarioError if a tip is more than MANIFOLD_TOLERANCE off the object's
+    surface. Returns q = [q1; q2]. Like ``simulation.set_initial_conditions``, it takes the
+    scenario as given: apply ``scenario.perturbed`` first for a jittered start."""
+    dynamics = station.GetSubsystemByName("reference_dynamics")
+    if scenario.initial.q is not None:
+        q = np.asarray(scenario.initial.q, dtype=float)
+    else:
+        targets = reference_tip_targets(scenario, dynamics)
+        q = polish_ik(dynamics, solve_finger_ik(dynamics.plant, dynamics.tip_frames, targets),
+                      targets)
+    X_HB = object_pose(scenario)
+    x = np.zeros(NUM_STATES)
+    x[Q] = q
+    x[P_O] = X_HB.translation()
+    x[QUAT_O] = X_HB.rotation().ToQuaternion().wxyz()
+    gap = dynamics.contacts_at(q, x[P_O], X_HB.rotation().matrix()).d
+    if np.abs(gap).max() > MANIFOLD_TOLERANCE:
+        raise ScenarioError(
+            f"initial grasp: the tips are {np.round(1e3 * gap, 4).tolist()} mm from the object's "
+            f"surface; the reference station needs them on it within "
+            f"{1e3 * MANIFOLD_TOLERANCE:g} mm")
+    dynamics.GetMyMutableContextFromRoot(context).SetContinuousState(x)
+    return q
