@@ -6,7 +6,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 from pinch_drake.analysis.equilibrium import EquilibriumSeries  # noqa: E402
 from pinch_drake.hand import NUM_JOINTS  # noqa: E402

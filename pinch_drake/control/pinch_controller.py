@@ -16,25 +16,25 @@ from pinch_drake.scenario import ControllerConfig
 def controller_torques(v, J_tips, p_tips, frames, rolling, f_d, K_v, r):
     """Eq. (control) for both fingers, from tip kinematics.
 
-    v: [v1; v2]; J_tips: the two 6x8 spatial-velocity Jacobians [J_w; J_v] of the tip centres;
-    p_tips: (p_t1, p_t2); frames: the 12-vector [t_x1, t_y1, t_x2, t_y2]; rolling: the rolling
-    angles [phi1, phi2, psi1, psi2]. Returns u = [u1; u2].
+    v: [v1; v2]; J_tips: the 12x8 stack of the tips' spatial-velocity Jacobians
+    [J_w1; J_v1; J_w2; J_v2]; p_tips: (p_t1, p_t2); frames: the 12-vector [t_x1, t_y1, t_x2, t_y2];
+    rolling: the rolling angles [phi1, phi2, psi1, psi2]. Returns u = [u1; u2].
     """
     phi1, phi2, psi1, psi2 = rolling
-    sin_psi, sin_phi = math.sin(psi1 - psi2), math.sin(phi2 - phi1)  # eq. (psiall)
+    a = -r * f_d * math.sin(psi1 - psi2)  # eq. (psiall)
+    b = r * f_d * math.sin(phi2 - phi1)
     d = p_tips[1] - p_tips[0]
     force = (f_d / math.sqrt(d @ d)) * d  # f_d t1t2
-    # (-1)^i: finger 1 pushes along +t1t2, finger 2 along -t1t2; the rolling terms are torques
-    # -r f_d [(-1)^(i+1) t_xi sin(psi) - t_yi sin(phi)] on each tip.
-    torque1 = (-r * f_d) * (sin_psi * frames[0:3] - sin_phi * frames[3:6])
-    torque2 = (-r * f_d) * (-sin_psi * frames[6:9] - sin_phi * frames[9:12])
-    J1, J2 = J_tips
-    return (-K_v * v + torque1 @ J1[:3] + force @ J1[3:] + torque2 @ J2[:3] - force @ J2[3:])
+    # (-1)^i: finger 1 pushes along +t1t2, finger 2 along -t1t2; the rolling terms are the torques
+    # -r f_d [(-1)^(i+1) t_xi sin(psi) - t_yi sin(phi)] on each tip, as spatial forces [tau; f].
+    wrenches = np.concatenate((a * frames[0:3] + b * frames[3:6], force,
+                               b * frames[9:12] - a * frames[6:9], -force))
+    return wrenches @ J_tips - K_v * v
 
 
 def rolling_rates(v, J_tips, frames) -> np.ndarray:
     """[phi1', phi2', psi1', psi2'] = [t_y1.w_t1, -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]."""
-    w1, w2 = J_tips[0][:3] @ v, J_tips[1][:3] @ v
+    w1, w2 = J_tips[0:3] @ v, J_tips[6:9] @ v
     return np.array([frames[3:6] @ w1, -(frames[9:12] @ w2), frames[0:3] @ w1, frames[6:9] @ w2])
 
 
@@ -78,9 +78,9 @@ class PinchController(LeafSystem):
             raise RuntimeError(f"PinchController: non-finite finger_state at t = {context.get_time()}")
         self.plant.SetPositionsAndVelocities(self._plant_context, x)
         world = self.plant.world_frame()
-        J = tuple(self.plant.CalcJacobianSpatialVelocity(
+        J = np.vstack([self.plant.CalcJacobianSpatialVelocity(
             self._plant_context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
-            for frame in self.tip_frames)
+            for frame in self.tip_frames])
         p = tuple(frame.CalcPoseInWorld(self._plant_context).translation()
                   for frame in self.tip_frames)
         value.set_value((J, p))

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMaterial,
-                              AddRigidHydroelasticProperties, ProximityProperties, Role,
-                              RoleAssign)
+                              AddRigidHydroelasticProperties, ProximityProperties, RoleAssign)
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, ZeroOrderHold
 
@@ -122,7 +121,8 @@ def make_sim_station(scenario: Scenario) -> Diagram:
             plant.GetBodyByName("object"), scenario.contact.spin_friction))
         builder.Connect(plant.get_body_spatial_velocities_output_port(),
                         spin.GetInputPort("body_spatial_velocities"))
-        builder.Connect(truth.GetOutputPort("contact_points"), spin.GetInputPort("contact_points"))
+        for name in ("contact_points", "signed_distance"):
+            builder.Connect(truth.GetOutputPort(name), spin.GetInputPort(name))
         hold = builder.AddNamedSystem("spin_friction_hold", ZeroOrderHold(
             SPIN_FRICTION_PERIOD, spin.GetOutputPort("spatial_forces").Allocate()))
         builder.Connect(spin.GetOutputPort("spatial_forces"), hold.get_input_port())

@@ -12,9 +12,9 @@ class SpinFriction(LeafSystem):
     """Viscous friction K_s Q_s (w_t - w_o) between each tip and the object, Q_s = c1c2 c1c2^T.
 
     Each tip gets the torque -K_s Q_s w_rel_i and the object +K_s Q_s w_rel_i, so the pair does
-    negative work only. Input ports: ``body_spatial_velocities`` (the plant's) and
-    ``contact_points`` [c1; c2]. Output port: ``spatial_forces`` for the plant's applied spatial
-    force input.
+    negative work only; nothing acts unless both tips touch the object. Input ports:
+    ``body_spatial_velocities`` (the plant's), ``contact_points`` [c1; c2] and ``signed_distance``
+    [d1, d2]. Output port: ``spatial_forces`` for the plant's applied spatial force input.
     """
 
     def __init__(self, plant, tip_bodies, object_body, K_s: float):
@@ -26,12 +26,17 @@ class SpinFriction(LeafSystem):
             "body_spatial_velocities",
             plant.get_body_spatial_velocities_output_port().Allocate())
         self._points = self.DeclareVectorInputPort("contact_points", 6)
+        self._distance = self.DeclareVectorInputPort("signed_distance", 2)
         self.DeclareAbstractOutputPort(
             "spatial_forces", plant.get_applied_spatial_force_input_port().Allocate,
             self._calc_forces,
-            prerequisites_of_calc={self._velocities.ticket(), self._points.ticket()})
+            prerequisites_of_calc={self._velocities.ticket(), self._points.ticket(),
+                                   self._distance.ticket()})
 
     def _calc_forces(self, context, output) -> None:
+        if np.any(self._distance.Eval(context) > 0):
+            output.set_value([])
+            return
         V = self._velocities.Eval(context)
         c = self._points.Eval(context)
         line = c[3:] - c[:3]
