@@ -4,9 +4,9 @@
     python benchmarks/bench_sim.py [--json FILE] [--duration S] [--samples N] [--repeats K]
                                    [--baseline hold|constant] [--profile S]
 
-Figures (wall time from ``time.perf_counter``; building the diagram and ``Simulator.Initialize``
-are excluded; every run uses the harness of ``pinch_drake.simulation.simulate``: the finite-state
-monitor and ``AdvanceTo`` in 0.1 s chunks):
+Figures (wall time from ``time.perf_counter``; building the diagram is excluded; every run uses
+``pinch_drake.simulation.advance``, the harness of ``simulate``: the finite-state monitor and
+``AdvanceTo`` in 0.1 s chunks):
 
 closed_loop_rtf
     sim seconds / wall seconds of ``build_closed_loop(scenario)`` as a user runs it, all eight
@@ -64,43 +64,28 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOut
 from pinch_drake.diagram import LOGGED, build_closed_loop
 from pinch_drake.hand import NUM_JOINTS
 from pinch_drake.scenario import load_scenario
-from pinch_drake.simulation import set_initial_conditions
+from pinch_drake.simulation import advance, set_initial_conditions
 from pinch_drake.station import make_station
-
-try:  # the monitor that pinch_drake.simulation.simulate() installs; private, so optional here
-    from pinch_drake.simulation import _finite_state_monitor
-except ImportError:  # pragma: no cover
-    _finite_state_monitor = None
 
 SCENARIO = "sim_cube"
 RATIO_TARGET = 0.8
 STEP_P99_TARGET_US = 50.0
 LOG_PERIOD = 0.002  # build_closed_loop's default
-CHUNK = 0.1  # simulate() advances in chunks of this many sim seconds
 HOLD_KP = 1.0  # N m/rad, the hold baseline's joint stiffness
 BASELINES = ("hold", "constant")
 
 
 # --- simulation runs ------------------------------------------------------------------------------
 
-def _simulator(diagram) -> Simulator:
-    simulator = Simulator(diagram)
-    if _finite_state_monitor is not None:
-        simulator.set_monitor(_finite_state_monitor(diagram))
-    return simulator
-
-
 def _plant(diagram):
     return diagram.GetSubsystemByName("station").GetSubsystemByName("plant")
 
 
 def _advance(simulator: Simulator, duration: float) -> tuple[float, float]:
-    """Advances like simulate() does; returns (wall, CPU) seconds of the advance alone."""
-    steps = max(1, int(np.ceil(duration / CHUNK)))
-    wall, cpu = time.perf_counter(), time.process_time()
-    for k in range(1, steps + 1):
-        simulator.AdvanceTo(min(duration, k * CHUNK))
-    return time.perf_counter() - wall, time.process_time() - cpu
+    """simulate()'s own harness (monitor, 0.1 s chunks); returns (wall, CPU) seconds."""
+    cpu = time.process_time()
+    wall = advance(simulator, duration, progress=False)
+    return wall, time.process_time() - cpu
 
 
 def _logs(diagram, context, names) -> dict[str, np.ndarray]:
@@ -124,10 +109,9 @@ def _contact_summary(logs) -> dict:
 
 
 def _run(diagram, init, duration: float, logged) -> dict:
-    simulator = _simulator(diagram)
+    simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     init(context)
-    simulator.Initialize()
     wall, cpu = _advance(simulator, duration)
     return {"context": context, "wall_s": wall, "cpu_s": cpu, "sim_time_s": context.get_time(),
             "logs": _logs(diagram, context, logged)}
@@ -255,10 +239,9 @@ def time_controller_steps(controller, logs: dict, samples: int, warmup: int = 10
 def profile_closed_loop(scenario, duration: float, top: int = 25) -> str:
     """cProfile of the closed loop (built and initialized outside the profile); the report text."""
     diagram = build_closed_loop(scenario, log_period=LOG_PERIOD)
-    simulator = _simulator(diagram)
+    simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     set_initial_conditions(diagram, context, scenario)
-    simulator.Initialize()
     profiler = cProfile.Profile()
     profiler.enable()
     wall, _ = _advance(simulator, duration)

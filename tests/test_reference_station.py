@@ -11,6 +11,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from pinch_drake.analysis.equilibrium import equilibrium_series, tip_positions
 from pinch_drake.control import PinchController
+from pinch_drake.diagram import LOGGED as DIAGRAM_LOGGED
 from pinch_drake.diagram import build_closed_loop
 from pinch_drake.hand import NUM_JOINTS, make_finger_plant, tip_frames
 from pinch_drake.resources import model_path
@@ -23,18 +24,11 @@ from pinch_drake.station.reference import (load_object_model, quaternion_to_rota
                                            set_reference_initial_state)
 from pinch_drake.station.sim import analysis_plant
 
-LOGGED = {
-    "finger_state": ("station", "fingers.state_measured"),
-    "contact_forces": ("station", "contact_truth.contact_forces"),
-    "contact_points": ("station", "contact_truth.contact_points"),
-    "contact_frames": ("station", "contact_truth.contact_frames"),
-    "signed_distance": ("station", "contact_truth.signed_distance"),
-    "multipliers": ("station", "multipliers"),
-    "object_state": ("station", "object_state"),
-    "rolling_angles": ("controller", "rolling_angles"),
-    "joint_torques": ("controller", "joint_torques"),
-    "energy": ("energy_meter", "energy"),
-}
+# The closed loop's signals (less the sim plant's state) plus the reference station's own.
+LOGGED = {**{k: v for k, v in DIAGRAM_LOGGED.items() if k != "plant_state"},
+          "multipliers": ("station", "multipliers"),
+          "object_state": ("station", "object_state"),
+          "energy": ("energy_meter", "energy")}
 ACCURACY = 1e-6
 LOG_PERIOD = 5e-4
 
