@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import base64
+import os
 import re
+import signal
 import subprocess
 import sys
 import urllib.request
@@ -20,6 +22,10 @@ from pinch_drake.simulation import simulate
 
 CHROMIUM = Path("/usr/bin/chromium")
 DURATION = "0.3"
+# Headless chromium with --virtual-time-budget hangs in about 1 start in 10 here (measured: 2 of
+# 20); a screenshot normally takes 2 to 4 s, so a hung start is killed and the browser restarted.
+SCREENSHOT_ATTEMPTS = 4
+SCREENSHOT_TIMEOUT_S = 30
 
 # What MeshcatVisualizer(prefix="scene") and ContactVisualizer(prefix="contact_forces") create:
 # scene/<model instance>/<body>/<model instance>/<geometry>, and one folder per touching body pair.
@@ -60,16 +66,29 @@ def screenshot(url: str, tmp_path: Path) -> np.ndarray:
     """Headless chromium's view of url (software WebGL, no network but localhost), RGB in [0, 1]."""
     if not CHROMIUM.exists():
         pytest.skip(f"{CHROMIUM} is not installed")
-    png = tmp_path / "shot.png"
-    run = subprocess.run(
-        [str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-         "--no-first-run", "--disable-background-networking", "--disable-component-update",
-         "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}",
-         "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE localhost",
-         "--window-size=800,600", "--virtual-time-budget=5000", f"--screenshot={png}", url],
-        capture_output=True, text=True, timeout=60)
-    assert run.returncode == 0 and png.exists(), f"no screenshot of {url}: {run.stderr[-2000:]}"
-    return matplotlib.image.imread(png)[..., :3]
+    failures = []
+    for attempt in range(SCREENSHOT_ATTEMPTS):
+        png = tmp_path / f"shot{attempt}.png"
+        command = [
+            str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+            "--disable-dev-shm-usage", "--no-first-run", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync",
+            f"--user-data-dir={tmp_path / f'profile{attempt}'}",
+            "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE localhost",
+            "--window-size=800,600", "--virtual-time-budget=3000", f"--screenshot={png}", url]
+        browser = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                   text=True, start_new_session=True)
+        try:
+            _, stderr = browser.communicate(timeout=SCREENSHOT_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            os.killpg(browser.pid, signal.SIGKILL)  # the browser and all its helper processes
+            browser.communicate()
+            failures.append(f"attempt {attempt}: no screenshot after {SCREENSHOT_TIMEOUT_S} s")
+            continue
+        if browser.returncode == 0 and png.exists():
+            return matplotlib.image.imread(png)[..., :3]
+        failures.append(f"attempt {attempt}: exit {browser.returncode}: {stderr[-500:]}")
+    raise AssertionError(f"no screenshot of {url}: " + " | ".join(failures))
 
 
 def foreground(image: np.ndarray, ui_rows: int = 50) -> np.ndarray:
