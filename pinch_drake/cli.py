@@ -3,48 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
-import os
+import importlib
 import sys
-import tempfile
 from pathlib import Path
 
+from pinch_drake.output import (EXIT_FAILED, EXIT_USER_ERROR, UserError, write_atomically,
+                               write_json)
 from pinch_drake.resources import ResourceError
 from pinch_drake.scenario import ScenarioError, load_scenario
-
-EXIT_USER_ERROR = 2
-EXIT_FAILED = 1
-
-
-class UserError(Exception):
-    """A problem with the command's input: printed as one line, no traceback."""
-
-
-def write_atomically(path: str, write) -> None:
-    """Calls write(tmp_path), then renames: a failed write leaves no partial file at path."""
-    target = Path(path)
-    if not target.parent.exists():
-        raise UserError(f"{path}: folder {target.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=target.suffix)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes the file private; give it a normal file's mode
-    try:
-        write(tmp)
-        os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
-def write_json(path: str, data: dict) -> None:
-    def write(tmp):
-        with open(tmp, "w") as f:
-            json.dump(data, f, indent=2)
-            f.write("\n")
-    write_atomically(path, write)
-
 
 def _summary(m: dict) -> str:
     verdict = "converged" if m["converged"] else "NOT converged"
@@ -109,6 +75,10 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+# Each subsystem registers its own subcommands: add_commands(subparsers) sets `run` on each parser.
+_COMMAND_MODULES: list[str] = []
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pinch-drake", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -121,6 +91,8 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument("--meshcat", action="store_true", help="serve the live scene on localhost")
     sim.add_argument("--html", metavar="FILE", help="write a self-contained Meshcat recording")
     sim.set_defaults(run=cmd_simulate)
+    for commands in _COMMAND_MODULES:
+        importlib.import_module(commands).add_commands(sub)
     return parser
 
 

@@ -1,0 +1,1 @@
+"""The Shadow Modular Grasper over LCM: message translators, safety guards, programs."""
