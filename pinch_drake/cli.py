@@ -76,7 +76,9 @@ def cmd_simulate(args) -> int:
 
 
 # Each subsystem registers its own subcommands: add_commands(subparsers) sets `run` on each parser.
-_COMMAND_MODULES: list[str] = []
+_COMMAND_MODULES: list[str] = [
+    "pinch_drake.tactile.commands",
+]
 
 
 def make_parser() -> argparse.ArgumentParser:
