@@ -1,0 +1,223 @@
+"""The tactile pipeline as Drake systems: a simulated TacTip per fingertip and the estimator that
+turns its frames into the contact frames of eq. (control) (paper, "System Integration").
+
+Sensor frame = the finger's ``tip_center`` frame (z along link3, out through the dome's apex).
+Image ports are abstract: each holds the camera frame as a numpy uint8 array (height x width),
+so the same estimator reads simulated and real camera frames.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+import typing
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
+from pydrake.systems.primitives import Multiplexer
+
+from pinch_drake import contact_frames
+from pinch_drake.hand import NUM_JOINTS, TIP_RADIUS, make_finger_plant, tip_frames
+from pinch_drake.tactile.contact import e_ssim
+from pinch_drake.tactile.model import PoseModel, load_model
+from pinch_drake.tactile.pose import normal_from_pose, pose_from_normal
+from pinch_drake.tactile.process import check_frame, process_frame
+from pinch_drake.tactile.render import NO_CONTACT, RenderConfig, TacTipRenderer
+
+
+@dc.dataclass
+class TactileConfig:
+    """Both fingertips' sensors and estimators (YAML-loadable with yaml_load_typed).
+
+    ``gel_modulus`` [Pa] is the TacTip gel's effective Hertz modulus E*: the sensor's indentation
+    at a normal force F is z = (3 F / (4 E* sqrt(R)))^(2/3), about 2 mm at the paper's f_d = 4 N.
+    The plant's tip is stiffer (its penetration is ~0.2 mm), so the rendered depth comes from
+    the compliant contact's force and the gel's own softness, not from the collision geometry.
+    """
+
+    camera_period: float = 1.0 / 30.0
+    estimator_period: float = 0.1
+    gel_modulus: float = 2.5e5
+    weights: typing.List[str] = dc.field(default_factory=list)  # [] -> models/tactile/sensor<i>.pt
+    range_margin: float = 0.1  # poses this far (x the range width) outside it are rejected
+    seed: int = 0
+
+
+def hertz_depth(normal_force: float, modulus: float, radius: float = TIP_RADIUS) -> float:
+    """Indentation [m] of a sphere of ``radius`` pressed on a flat with ``normal_force``."""
+    return (3.0 * normal_force / (4.0 * modulus * math.sqrt(radius))) ** (2.0 / 3.0)
+
+
+class _TipKinematics:
+    """The fingers-only plant's context, for finger ``finger``'s sensor-frame rotation R_HS."""
+
+    def __init__(self, finger: int):
+        self._plant, instances = make_finger_plant()
+        self._frame = tip_frames(self._plant, instances)[finger]
+        self._context = self._plant.CreateDefaultContext()
+
+    def R_HS(self, finger_state: np.ndarray) -> np.ndarray:
+        self._plant.SetPositions(self._context, finger_state[:NUM_JOINTS])
+        return self._frame.CalcPoseInWorld(self._context).rotation().matrix()
+
+
+class TactileSensor(LeafSystem):
+    """Sim only: renders finger ``finger``'s (0 or 1) TacTip frame from the station's cheat ports.
+
+    Inputs ``contact_frames`` (12), ``contact_forces`` (6), ``signed_distance`` (2) from
+    ``contact_truth``, and ``finger_state`` (16). Output ``image``: the latest frame (uint8
+    numpy array), re-rendered every ``period`` seconds and at initialisation. The contact pose is
+    the truth's n_z in the sensor frame; the depth is hertz_depth of the normal force while the
+    tip touches. Camera noise is seeded by (seed, sensor id, frame number): reruns are identical.
+    """
+
+    def __init__(self, finger: int, period: float, gel_modulus: float, seed: int = 0,
+                 render: RenderConfig = RenderConfig()):
+        super().__init__()
+        self.finger, self.sensor_id = finger, finger + 1
+        self._period, self._modulus, self._seed = period, gel_modulus, seed
+        self.renderer = TacTipRenderer(self.sensor_id, render)
+        self._kinematics = _TipKinematics(finger)
+        self._frames = self.DeclareVectorInputPort("contact_frames", 12)
+        self._forces = self.DeclareVectorInputPort("contact_forces", 6)
+        self._distance = self.DeclareVectorInputPort("signed_distance", 2)
+        self._state = self.DeclareVectorInputPort("finger_state", 2 * NUM_JOINTS)
+        blank = self.renderer.reference()
+        self._image = self.DeclareAbstractState(AbstractValue.Make(blank))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
+        self.DeclareAbstractOutputPort(
+            "image", lambda: AbstractValue.Make(blank),
+            lambda context, out: out.set_value(context.get_abstract_state(self._image).get_value()),
+            {self.abstract_state_ticket(self._image)})
+
+    def contact_pose(self, context) -> tuple[float, float, float]:
+        """(z, roll, pitch) the sensor feels now; z = NO_CONTACT when the tip does not touch."""
+        i = self.finger
+        frames = self._frames.Eval(context)
+        t_x, t_y = frames[6 * i:6 * i + 3], frames[6 * i + 3:6 * i + 6]
+        n_H = contact_frames.normal(t_x, t_y)
+        roll, pitch = pose_from_normal(self._kinematics.R_HS(self._state.Eval(context)).T @ n_H)
+        force = self._forces.Eval(context)[3 * i:3 * i + 3] @ n_H
+        touching = self._distance.Eval(context)[i] < 0.0 and force > 0.0
+        return (hertz_depth(force, self._modulus) if touching else NO_CONTACT), roll, pitch
+
+    def _update(self, context, state) -> None:
+        frame_number = int(round(context.get_time() / self._period))
+        rng = np.random.default_rng([self._seed, self.sensor_id, frame_number])
+        image = self.renderer.render(*self.contact_pose(context), rng)
+        state.get_mutable_abstract_state(self._image).set_value(image)
+
+
+class Status:
+    """The estimator's ``status`` output; anything but OK means the estimate was held."""
+
+    OK, NO_CONTACT, OUT_OF_RANGE, BAD_FRAME, NOT_FINITE = range(5)
+    NAMES = ("ok", "no contact", "out of range", "blank or saturated frame", "non-finite output")
+
+
+# Discrete state layout.
+_Z, _ROLL, _PITCH, _E_SSIM, _CONTACT, _STATUS = range(6)
+
+
+class TactileEstimator(LeafSystem):
+    """Camera frame -> processing -> CNN -> (z, roll, pitch) -> contact frame in the hand frame.
+
+    Inputs ``image`` (abstract uint8 frame) and ``finger_state`` (16). Every ``period`` seconds
+    the frame is processed (process.py), compared with the model's no-contact reference
+    (e_SSIM) and, on contact, passed through the pose network. Outputs:
+    ``contact_frame`` [t_x; t_y] (6) of finger ``finger`` in the hand frame, from the held pose
+    and the current tip kinematics (t_y from the finger's base y axis, contact_frames.py);
+    ``pose`` [z, roll, pitch]; ``e_ssim``; ``contact`` (1 when e_SSIM > the model's threshold
+    and the predicted z > 0); ``status`` (a Status code) and ``estimate_held`` (1 when the last
+    update kept the previous pose: no contact, a pose outside the trained ranges, a blank or
+    saturated frame, or a non-finite network output). A frame of the wrong size or dtype raises
+    ValueError.
+    """
+
+    def __init__(self, finger: int, model: PoseModel, period: float = 0.1,
+                 range_margin: float = 0.1):
+        super().__init__()
+        self.finger, self.model, self._margin = finger, model, range_margin
+        self._y_ref = contact_frames.FINGER_Y[finger]
+        self._kinematics = _TipKinematics(finger)
+        self._image = self.DeclareAbstractInputPort("image", AbstractValue.Make(model.reference))
+        self._state = self.DeclareVectorInputPort("finger_state", 2 * NUM_JOINTS)
+        initial = np.zeros(6)
+        initial[_STATUS] = Status.NO_CONTACT
+        self._estimate = self.DeclareDiscreteState(initial)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        held = {self.discrete_state_ticket(self._estimate)}
+        self.DeclareVectorOutputPort("contact_frame", 6, self._calc_frame,
+                                     held | {self._state.ticket()})
+        for name, size, calc in (("pose", 3, lambda e: e[_Z:_PITCH + 1]),
+                                 ("e_ssim", 1, lambda e: e[_E_SSIM:_E_SSIM + 1]),
+                                 ("contact", 1, lambda e: e[_CONTACT:_CONTACT + 1]),
+                                 ("status", 1, lambda e: e[_STATUS:_STATUS + 1]),
+                                 ("estimate_held", 1,
+                                  lambda e: [float(e[_STATUS] != Status.OK)])):
+            self.DeclareVectorOutputPort(
+                name, size, lambda context, out, calc=calc: out.SetFromVector(
+                    calc(context.get_discrete_state(self._estimate).value())), held)
+
+    def estimate(self, frame: np.ndarray, previous: np.ndarray) -> np.ndarray:
+        """The next state [z, roll, pitch, e_ssim, contact, status] from a camera frame."""
+        check_frame(frame)
+        new = previous.copy()
+        if frame.std() < 1.0 or (frame >= 250).mean() > 0.5:
+            new[_STATUS] = Status.BAD_FRAME
+            return new
+        image = process_frame(frame)
+        new[_E_SSIM] = e_ssim(image, self.model.reference)
+        if not new[_E_SSIM] > self.model.ssim_threshold:
+            new[_CONTACT], new[_STATUS] = 0.0, Status.NO_CONTACT
+            return new
+        pose = self.model.predict(image)
+        if not np.all(np.isfinite(pose)):
+            new[_STATUS] = Status.NOT_FINITE
+        elif not self.model.ranges.contains(pose, self._margin):
+            new[_CONTACT], new[_STATUS] = float(pose[0] > 0.0), Status.OUT_OF_RANGE
+        else:
+            new[_Z:_PITCH + 1], new[_CONTACT], new[_STATUS] = pose, 1.0, Status.OK
+        return new
+
+    def _update(self, context, discrete_state) -> None:
+        previous = context.get_discrete_state(self._estimate).value()
+        frame = self._image.Eval(context)
+        discrete_state.get_mutable_vector(self._estimate).SetFromVector(
+            self.estimate(frame, previous))
+
+    def _calc_frame(self, context, output: BasicVector) -> None:
+        e = context.get_discrete_state(self._estimate).value()
+        n_H = self._kinematics.R_HS(self._state.Eval(context)) @ normal_from_pose(e[_ROLL],
+                                                                                   e[_PITCH])
+        output.SetFromVector(np.concatenate(contact_frames.tangents_from_normal(n_H, self._y_ref)))
+
+
+def add_tactile_contact_frames(builder: DiagramBuilder, station,
+                               config: TactileConfig = TactileConfig()) -> OutputPort:
+    """Adds both fingertips' TactileSensor (reading the sim station's cheat ports) and
+    TactileEstimator, named ``tactile_sensor<i>`` / ``tactile_estimator<i>``; returns the
+    12-vector [t_x1, t_y1, t_x2, t_y2] port, the contract of ``contact_truth.contact_frames``."""
+    if config.weights and len(config.weights) != 2:
+        raise ValueError(f"tactile.weights: two files (finger 1, finger 2), got {config.weights}")
+    mux = builder.AddNamedSystem("tactile_contact_frames", Multiplexer([6, 6]))
+    for finger in range(2):
+        sensor_id = finger + 1
+        model = load_model(sensor_id, config.weights[finger] if config.weights else None)
+        render = RenderConfig(**model.info["data"]["render"]) if "data" in model.info \
+            else RenderConfig()
+        sensor = builder.AddNamedSystem(f"tactile_sensor{sensor_id}", TactileSensor(
+            finger, config.camera_period, config.gel_modulus, config.seed, render))
+        estimator = builder.AddNamedSystem(f"tactile_estimator{sensor_id}", TactileEstimator(
+            finger, model, config.estimator_period, config.range_margin))
+        for name in ("contact_frames", "contact_forces", "signed_distance"):
+            builder.Connect(station.GetOutputPort(f"contact_truth.{name}"),
+                            sensor.GetInputPort(name))
+        for system in (sensor, estimator):
+            builder.Connect(station.GetOutputPort("fingers.state_measured"),
+                            system.GetInputPort("finger_state"))
+        builder.Connect(sensor.GetOutputPort("image"), estimator.GetInputPort("image"))
+        builder.Connect(estimator.GetOutputPort("contact_frame"), mux.get_input_port(finger))
+    return mux.get_output_port()
