@@ -1,0 +1,214 @@
+"""Subcommands `hardware`, `fake-hand` and `tactile-node` (hardware/README.md)."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+
+import numpy as np
+
+from pinch_drake.output import EXIT_FAILED, UserError, write_json
+
+FIRST_STATUS_TIMEOUT = 10.0  # s the controller waits for the hand
+
+
+def add_commands(sub) -> None:
+    def common(p, what):
+        p.add_argument("scenario", help="a scenario YAML file or a bundled name (e.g. sim_cube)")
+        p.add_argument("--lcm-url", help="LCM URL (default: the hardware config's lcm_url)")
+        p.add_argument("--duration", type=float, default=10.0,
+                       help="seconds of hand (simulated) time to run (default 10)")
+        p.add_argument("--real-time-rate", type=float, default=1.0,
+                       help="hand seconds per wall second, the same on both sides (default 1; "
+                            "below 1 where the machine cannot keep up, hardware/README.md)")
+        p.add_argument("--hardware-config", metavar="FILE",
+                       help="YAML of pinch_drake.hardware.config.HardwareConfig fields")
+        p.add_argument("--json", metavar="FILE", help=f"write {what} as JSON")
+
+    hw = sub.add_parser("hardware", help="run the controller on the hand over LCM, in real time")
+    common(hw, "loop timing and safety events")
+    hw.set_defaults(run=cmd_hardware)
+    fake = sub.add_parser("fake-hand", help="the sim station behind the hand's LCM channels")
+    common(fake, "the grasp metrics of its plant")
+    fake.set_defaults(run=cmd_fake_hand)
+    node = sub.add_parser("tactile-node", help="camera frames -> processed tactile images on LCM")
+    node.add_argument("--sensor", type=int, required=True, choices=(1, 2))
+    node.add_argument("--camera", required=True, help="a camera device number or a video file")
+    node.add_argument("--lcm-url", help="LCM URL (default: the hardware config's lcm_url)")
+    node.add_argument("--hardware-config", metavar="FILE")
+    node.add_argument("--frames", type=int, help="stop after this many frames")
+    node.set_defaults(run=cmd_tactile_node)
+
+
+def _setup(args):
+    from pydrake.lcm import DrakeLcm
+
+    from pinch_drake.hardware.config import load_hardware_config
+    from pinch_drake.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    config = load_hardware_config(args.hardware_config)
+    if not args.duration > 0:
+        raise UserError(f"--duration: must be > 0 s, got {args.duration}")
+    if not 0 < args.real_time_rate <= 1:
+        raise UserError(f"--real-time-rate: must be in (0, 1], got {args.real_time_rate}")
+    url = args.lcm_url or config.lcm_url
+    try:
+        lcm = DrakeLcm(url)
+    except RuntimeError as e:
+        raise UserError(f"--lcm-url {url}: {str(e).strip().splitlines()[0]}") from None
+    return scenario, config, lcm
+
+
+def _stop_on_signals() -> list:
+    """SIGINT/SIGTERM end the run cleanly (results still written); returns the flag list."""
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(True))
+    return stop
+
+
+def _log(diagram, context, name):
+    log = diagram.GetSubsystemByName(f"log.{name}").FindLog(context)
+    return log.sample_times().copy(), log.data().copy()
+
+
+def reason_events(t: np.ndarray, reasons: np.ndarray) -> list[dict]:
+    """Each change of a logged Reason: [{"t_s", "reason"}], the first sample included."""
+    from pinch_drake.hardware.protocol import Reason
+
+    changes = np.flatnonzero(np.diff(reasons, prepend=np.nan))
+    return [{"t_s": float(t[k]), "reason": Reason(int(reasons[k])).label} for k in changes]
+
+
+def wait_for_status(lcm, channel: str, names, timeout: float) -> bool:
+    """Handles LCM until a valid hand_status_t arrives on ``channel``; False after ``timeout``."""
+    from pinch_drake.hardware.lcmtypes import hand_status_t
+    from pinch_drake.hardware.translators import status_problem
+
+    seen = []
+
+    def handle(data):
+        if status_problem(hand_status_t.decode(data), names) is None:
+            seen.append(True)
+
+    lcm.Subscribe(channel, handle)
+    deadline = time.monotonic() + timeout
+    while not seen and time.monotonic() < deadline:
+        lcm.HandleSubscriptions(10)
+    return bool(seen)
+
+
+def cmd_hardware(args) -> int:
+    from pydrake.systems.analysis import Simulator
+
+    from pinch_drake.hand import make_finger_plant
+    from pinch_drake.hardware.controller import build_hardware_controller
+    from pinch_drake.hardware.realtime import run_real_time
+    from pinch_drake.station.hardware import joint_names
+
+    scenario, config, lcm = _setup(args)
+    diagram = build_hardware_controller(scenario, lcm, config)
+    simulator = Simulator(diagram)
+    stop = _stop_on_signals()
+    names = joint_names(*make_finger_plant())
+    if not wait_for_status(lcm, config.status_channel, names, FIRST_STATUS_TIMEOUT):
+        print(f"pinch-drake: no valid hand status on {config.status_channel} "
+              f"({lcm.get_lcm_url()}) within {FIRST_STATUS_TIMEOUT:g} s; nothing was commanded",
+              file=sys.stderr)
+        return EXIT_FAILED
+    simulator.Initialize()
+    timing = run_real_time(simulator, scenario.controller.control_period, args.duration,
+                           args.real_time_rate, should_stop=lambda: bool(stop))
+    context = simulator.get_context()
+    t, reasons = _log(diagram, context, "reason")
+    _, counts = _log(diagram, context, "status_counts")
+    _, torques = _log(diagram, context, "joint_torques")
+    report = {"scenario": scenario.name, "lcm_url": lcm.get_lcm_url(),
+              "real_time_rate": args.real_time_rate, **timing.summary(),
+              "safety_events": reason_events(t, reasons[0]),
+              "status_counts": dict(zip(("accepted", "rejected", "out_of_order"),
+                                        counts[:, -1].astype(int).tolist())),
+              "ticks_in_safe_mode": int(np.sum(reasons[0] != 0)),
+              "controller_torque_max_Nm": float(np.max(np.abs(torques)))}
+    print(hardware_summary(report))
+    if args.json:
+        write_json(args.json, report)
+    return 0
+
+
+def hardware_summary(r: dict) -> str:
+    j = r["jitter_ms"]
+    events = ", ".join(f"{e['reason']} at {e['t_s']:.3f} s" for e in r["safety_events"])
+    c = r["status_counts"]
+    return "\n".join([
+        f"{r['scenario']} on {r['lcm_url']}: {r['ticks']} ticks at {r['rate_hz']:.1f} Hz",
+        f"  period jitter          p50 {j['p50']:.3f} ms, p99 {j['p99']:.3f} ms, max {j['max']:.3f} ms",
+        f"  missed deadlines       {r['missed_deadlines']} (longest period "
+        f"{r['max_period_ms']:.2f} ms)",
+        f"  statuses               {c['accepted']} accepted, {c['rejected']} rejected, "
+        f"{c['out_of_order']} out of order",
+        f"  safety                 {events}",
+    ])
+
+
+def cmd_fake_hand(args) -> int:
+    from pydrake.systems.analysis import Simulator
+
+    from pinch_drake.analysis.metrics import compute_metrics
+    from pinch_drake.cli import _summary
+    from pinch_drake.hardware.fake_hand import build_fake_hand, fake_hand_scenario
+    from pinch_drake.hardware.realtime import run_real_time
+    from pinch_drake.scenario import perturbed
+    from pinch_drake.simulation import set_initial_conditions
+
+    scenario, config, lcm = _setup(args)
+    scenario = fake_hand_scenario(perturbed(scenario), config)
+    diagram = build_fake_hand(scenario, lcm, config)
+    simulator = Simulator(diagram)
+    set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
+    stop = _stop_on_signals()
+    simulator.Initialize()
+    start = time.perf_counter()
+    timing = run_real_time(simulator, scenario.controller.control_period, args.duration,
+                           args.real_time_rate, should_stop=lambda: bool(stop))
+    log = fake_hand_log(diagram, simulator.get_context(), scenario, time.perf_counter() - start)
+    metrics = compute_metrics(log)
+    t = log.t
+    counts = log.signals["driver_counts"][:, -1].astype(int).tolist()
+    report = {**metrics, "loop": timing.summary(),
+              "safety_events": reason_events(t, log.signals["driver"][2]),
+              "command_counts": dict(zip(("accepted", "invalid", "guard_time", "out_of_order"),
+                                         counts)),
+              "plant_time_step_s": scenario.plant.time_step,
+              "real_time_rate": args.real_time_rate}
+    print(_summary(metrics))
+    loop = report["loop"]
+    print(f"  loop                   {loop['rate_hz']:.1f} Hz, jitter p99 "
+          f"{loop['jitter_ms']['p99']:.3f} ms, {loop['missed_deadlines']} missed deadlines")
+    print(f"  commands               {report['command_counts']}")
+    if args.json:
+        write_json(args.json, report)
+    return 0
+
+
+def fake_hand_log(diagram, context, scenario, wall_time_s: float):
+    """The fake hand's loggers as a SimulationLog (the shape analysis.metrics reads)."""
+    from pinch_drake.hardware.fake_hand import FAKE_HAND_LOGGED
+    from pinch_drake.simulation import SimulationLog
+    from pinch_drake.station.sim import analysis_plant
+
+    signals = {}
+    for name in FAKE_HAND_LOGGED:
+        t, signals[name] = _log(diagram, context, name)
+    plant, _ = analysis_plant(scenario)
+    v0 = plant.num_positions() + plant.GetBodyByName("object").floating_velocities_start_in_v()
+    signals["object_velocity"] = signals["plant_state"][v0:v0 + 6]
+    return SimulationLog(scenario, t, signals, wall_time_s)
+
+
+def cmd_tactile_node(args) -> int:
+    from pinch_drake.hardware.tactile_node import run_tactile_node
+
+    return run_tactile_node(args)

@@ -1,0 +1,72 @@
+"""Typed configuration of the LCM deploy path: bus, channels and safety limits (hardware/README.md).
+
+Loaded from YAML with Drake's ``yaml_load_typed`` (``--hardware-config FILE``), so a misspelt key is
+an error naming the key. SI units: seconds, newtons, newton metres.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+import typing
+
+from pydrake.common.yaml import yaml_load_typed
+
+from pinch_drake.output import UserError
+
+DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+
+
+@dc.dataclass
+class HardwareConfig:
+    """Both sides of the wire read the same values.
+
+    ``stale_status`` [s]: the controller holds when the newest status is older (5 control periods);
+    ``stale_command`` [s]: the hand holds when the newest accepted command is older;
+    ``command_guard_time`` [s]: the hand rejects every command for this long after its first status
+    (a controller left running from before is not obeyed); ``tip_force_limit`` [N]: the continuous
+    fingertip force the per-joint torque limits are derived from (hand.torque_limits), unless
+    ``torque_limits`` [N m, per joint of one finger] gives them; ``torque_rate_limit`` [N m/s];
+    ``hold_kp`` [N m/rad], ``hold_kd`` [N m s/rad]: the hand's joint PD for HOLD and POSITION;
+    ``fake_hand_time_step`` [s]: the fake hand's plant step and ``tactile_pose_period`` [s] the
+    period of its tactile poses (see hardware/README.md, "Real time").
+    """
+
+    lcm_url: str = DEFAULT_LCM_URL
+    status_channel: str = "HAND_STATUS"
+    command_channel: str = "HAND_COMMAND"
+    estop_channel: str = "HAND_ESTOP"
+    tactile_image_channel: str = "TACTILE_IMAGE_"
+    tactile_pose_channel: str = "TACTILE_POSE_"
+    stale_status: float = 0.005
+    stale_command: float = 0.05
+    command_guard_time: float = 0.2
+    tip_force_limit: float = 10.0
+    torque_limits: typing.List[float] = dc.field(default_factory=list)
+    torque_rate_limit: float = 50.0
+    hold_kp: float = 2.0
+    hold_kd: float = 0.05
+    fake_hand_time_step: float = 0.001
+    tactile_pose_period: float = 0.01
+
+
+def load_hardware_config(path: str | None) -> HardwareConfig:
+    """The defaults, or the file's values over them; raises UserError naming the file and field."""
+    if path is None:
+        return HardwareConfig()
+    try:
+        config = yaml_load_typed(schema=HardwareConfig, filename=path, defaults=HardwareConfig())
+    except RuntimeError as e:
+        raise UserError(f"{path}: {str(e).strip().splitlines()[0]}") from None
+    for name in ("stale_status", "stale_command", "tip_force_limit", "torque_rate_limit",
+                 "fake_hand_time_step", "tactile_pose_period"):
+        value = getattr(config, name)
+        if not (math.isfinite(value) and value > 0):
+            raise UserError(f"{path}: {name}: must be > 0, got {value}")
+    for name in ("command_guard_time", "hold_kp", "hold_kd"):
+        value = getattr(config, name)
+        if not (math.isfinite(value) and value >= 0):
+            raise UserError(f"{path}: {name}: must be >= 0, got {value}")
+    if not all(math.isfinite(x) and x > 0 for x in config.torque_limits):
+        raise UserError(f"{path}: torque_limits: must all be > 0 N m, got {config.torque_limits}")
+    return config

@@ -1,0 +1,49 @@
+"""The controller side deployed to the hand: the hardware station, tactile frames, PinchController."""
+
+from __future__ import annotations
+
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from pinch_drake.control import PinchController
+from pinch_drake.hardware.config import HardwareConfig
+from pinch_drake.hardware.tactile_frames import TactileContactFrames
+from pinch_drake.scenario import Scenario
+from pinch_drake.station import make_station
+
+# Logged at the control period: logger name -> (subsystem, output port).
+CONTROLLER_LOGGED = {
+    "reason": ("station", "safety.reason"),
+    "status_age": ("station", "fingers.status_age"),
+    "status_counts": ("station", "safety.status_counts"),
+    "finger_state": ("station", "fingers.state_measured"),
+    "joint_torques": ("controller", "joint_torques"),
+    "rolling_angles": ("controller", "rolling_angles"),
+}
+
+
+def build_hardware_controller(scenario: Scenario, lcm: DrakeLcm,
+                              config: HardwareConfig) -> Diagram:
+    """make_station(scenario, "hardware") + TactileContactFrames + PinchController, logged as
+    ``log.<name>`` for each entry of CONTROLLER_LOGGED."""
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario, "hardware", lcm=lcm, config=config))
+    frames = builder.AddNamedSystem("tactile_frames", TactileContactFrames())
+    controller = builder.AddNamedSystem("controller", PinchController(scenario.controller))
+    state = station.GetOutputPort("fingers.state_measured")
+    builder.Connect(state, frames.GetInputPort("finger_state"))
+    builder.Connect(state, controller.GetInputPort("finger_state"))
+    for i in (1, 2):
+        builder.Connect(station.GetOutputPort(f"tactile_{i}.pose"), frames.GetInputPort(f"pose_{i}"))
+    builder.Connect(frames.GetOutputPort("contact_frames"), controller.GetInputPort("contact_frames"))
+    builder.Connect(controller.GetOutputPort("joint_torques"),
+                    station.GetInputPort("fingers.torque_commanded"))
+    systems = {"station": station, "controller": controller}
+    for name, (system, port) in CONTROLLER_LOGGED.items():
+        logger = LogVectorOutput(systems[system].GetOutputPort(port), builder,
+                                 scenario.controller.control_period)
+        logger.set_name(f"log.{name}")
+    diagram = builder.Build()
+    diagram.set_name("hardware_controller")
+    return diagram

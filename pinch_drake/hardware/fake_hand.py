@@ -1,0 +1,117 @@
+"""The fake hand: the sim station behind the hand's LCM channels, for the deploy path without a hand.
+
+A HandDriver obeys the commands on the wire as the hand's firmware would; statuses and the tactile
+poses (from the station's ground truth, tactile_frames.TactilePoseFromTruth) go out every control
+period. The plant steps at ``fake_hand_time_step`` (1 ms by default, so that it keeps up with the
+wall clock; hardware/README.md, "Real time").
+"""
+
+from __future__ import annotations
+
+import copy
+
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.primitives import LogVectorOutput
+
+from pinch_drake.control import PinchController
+from pinch_drake.hand import make_finger_plant
+from pinch_drake.hardware.config import HardwareConfig
+from pinch_drake.hardware.lcmtypes import estop_t, hand_command_t, hand_status_t, tactile_pose_t
+from pinch_drake.hardware.protocol import Reason
+from pinch_drake.hardware.safety import HandDriver, joint_limits
+from pinch_drake.hardware.tactile_frames import TactilePoseFromTruth
+from pinch_drake.hardware.translators import (EstopReceiver, HandCommandReceiver,
+                                              HandStatusSender, TactilePoseSender, shared)
+from pinch_drake.scenario import Scenario
+from pinch_drake.station import make_station
+from pinch_drake.station.hardware import SENSOR_IDS, joint_names
+
+# Logged signals: logger name -> (subsystem, output port); the names of diagram.LOGGED, so that
+# analysis.metrics works on the fake hand's log as on a simulation's.
+FAKE_HAND_LOGGED = {
+    "plant_state": ("station", "plant_state"),
+    "finger_state": ("station", "fingers.state_measured"),
+    "contact_forces": ("station", "contact_truth.contact_forces"),
+    "contact_points": ("station", "contact_truth.contact_points"),
+    "contact_frames": ("station", "contact_truth.contact_frames"),
+    "signed_distance": ("station", "contact_truth.signed_distance"),
+    "rolling_angles": ("controller", "rolling_angles"),
+    "joint_torques": ("driver", "torque"),
+    "driver": ("driver", "driver"),
+    "driver_counts": ("driver", "counts"),
+}
+
+
+def fake_hand_scenario(scenario: Scenario, config: HardwareConfig) -> Scenario:
+    """The scenario with the fake hand's plant step."""
+    out = copy.deepcopy(scenario)
+    out.plant.time_step = config.fake_hand_time_step
+    return out
+
+
+def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
+                    log_period: float = 0.002) -> Diagram:
+    """Sim station + HandDriver + translators on ``lcm``; logged as ``log.<name>``.
+
+    ``controller`` is a PinchController whose torques go nowhere: it integrates the rolling angles
+    (eq. psiall) from the station's truth, as the deployed controller does from its measurements,
+    so that the beta residuals of the equilibrium can be evaluated on the hand's side.
+    """
+    period = scenario.controller.control_period
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario, "sim"))
+    builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
+    plant, instances = make_finger_plant()
+    limits = joint_limits(plant, instances, config, scenario.controller.r)
+    driver = builder.AddNamedSystem("driver", HandDriver(limits, period, config))
+    command_sub = builder.AddNamedSystem("command_subscriber", LcmSubscriberSystem.Make(
+        config.command_channel, shared(hand_command_t), lcm))
+    command = builder.AddNamedSystem("command_receiver", HandCommandReceiver(limits.torque.size))
+    builder.Connect(command_sub.get_output_port(), command.get_input_port())
+    for port, target in (("header", "command_header"), ("position", "command_position"),
+                         ("torque", "command_torque")):
+        builder.Connect(command.GetOutputPort(port), driver.GetInputPort(target))
+    estop_sub = builder.AddNamedSystem("estop_subscriber", LcmSubscriberSystem.Make(
+        config.estop_channel, shared(estop_t), lcm))
+    estop = builder.AddNamedSystem("estop_receiver", EstopReceiver())
+    builder.Connect(estop_sub.get_output_port(), estop.get_input_port())
+    builder.Connect(estop.get_output_port(), driver.GetInputPort("estop"))
+    state = station.GetOutputPort("fingers.state_measured")
+    builder.Connect(state, driver.GetInputPort("state_measured"))
+    builder.Connect(driver.GetOutputPort("torque"), station.GetInputPort("fingers.torque_commanded"))
+
+    status = builder.AddNamedSystem("status_sender", HandStatusSender(
+        joint_names(plant, instances), period, lambda r: "" if r == 0 else Reason(r).label))
+    builder.Connect(state, status.GetInputPort("state"))
+    builder.Connect(station.GetOutputPort("fingers.torque_measured"),
+                    status.GetInputPort("torque_measured"))
+    builder.Connect(driver.GetOutputPort("driver"), status.GetInputPort("driver"))
+    publish = [(status, config.status_channel, hand_status_t, period)]
+
+    truth = builder.AddNamedSystem("tactile_truth", TactilePoseFromTruth())
+    builder.Connect(state, truth.GetInputPort("finger_state"))
+    for name in ("contact_frames", "signed_distance"):
+        builder.Connect(station.GetOutputPort(f"contact_truth.{name}"), truth.GetInputPort(name))
+    for i in SENSOR_IDS:
+        sender = builder.AddNamedSystem(f"tactile_{i}_pose_sender", TactilePoseSender(i))
+        builder.Connect(truth.GetOutputPort(f"pose_{i}"), sender.get_input_port())
+        publish.append((sender, f"{config.tactile_pose_channel}{i}", tactile_pose_t,
+                        config.tactile_pose_period))
+    for system, channel, lcm_type, every in publish:
+        publisher = builder.AddNamedSystem(f"{system.get_name()}_publisher", LcmPublisherSystem.Make(
+            channel, lcm_type, lcm, publish_period=every))
+        builder.Connect(system.get_output_port(), publisher.get_input_port())
+
+    observer = builder.AddNamedSystem("controller", PinchController(scenario.controller))
+    builder.Connect(state, observer.GetInputPort("finger_state"))
+    builder.Connect(station.GetOutputPort("contact_truth.contact_frames"),
+                    observer.GetInputPort("contact_frames"))
+    systems = {"station": station, "controller": observer, "driver": driver}
+    for name, (system, port) in FAKE_HAND_LOGGED.items():
+        logger = LogVectorOutput(systems[system].GetOutputPort(port), builder, log_period)
+        logger.set_name(f"log.{name}")
+    diagram = builder.Build()
+    diagram.set_name("fake_hand")
+    return diagram

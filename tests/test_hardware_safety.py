@@ -1,0 +1,281 @@
+"""The guards on both ends of the wire, one behaviour per test, through the lock-step mock peer
+(tests/hardware_peer.py: both diagrams in this process on memq://, every message relayed through
+Python)."""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+import pytest
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from hardware_peer import LockstepPeer, corrupt_command, corrupt_status
+from pinch_drake.hand import make_finger_plant
+from pinch_drake.hardware.commands import wait_for_status
+from pinch_drake.hardware.config import HardwareConfig
+from pinch_drake.hardware.controller import build_hardware_controller
+from pinch_drake.hardware.lcmtypes import hand_command_t
+from pinch_drake.hardware.protocol import MODE_HOLD, MODE_NONE, MODE_POSITION, MODE_TORQUE, Reason
+from pinch_drake.hardware.safety import NEVER, CommandGuard, HandDriver, joint_limits
+from pinch_drake.hardware.translators import estop_message
+from pinch_drake.scenario import load_scenario
+from pinch_drake.station.hardware import joint_names
+
+# A short guard time so that the grasp starts after 20 ms of hand time.
+CONFIG = HardwareConfig(command_guard_time=0.02)
+PLANT, INSTANCES = make_finger_plant()
+LIMITS = joint_limits(PLANT, INSTANCES, CONFIG, 0.015)
+STALE_TICKS = round(CONFIG.stale_status / 0.001)
+
+
+@pytest.fixture
+def peer():
+    return LockstepPeer(config=CONFIG)
+
+
+def assert_commands_safe(commands) -> None:
+    """Finite, within the torque limits, and rate limited between torque-mode commands."""
+    step = CONFIG.torque_rate_limit * 0.001 + 1e-12
+    previous = None
+    for msg in commands:
+        u = np.asarray(msg.torque)
+        assert np.all(np.isfinite(u)) and np.all(np.isfinite(msg.position))
+        assert np.all(np.abs(u) <= LIMITS.torque + 1e-12)
+        if msg.mode == MODE_TORQUE and previous is not None and previous.mode == MODE_TORQUE:
+            assert np.all(np.abs(u - np.asarray(previous.torque)) <= step)
+        previous = msg
+
+
+def reasons(peer) -> np.ndarray:
+    return peer.controller_log("reason")[0].astype(int)
+
+
+def test_no_command_before_the_first_status():
+    lcm = DrakeLcm("memq://")
+    scenario = load_scenario("sim_cube")
+    diagram = build_hardware_controller(scenario, lcm, CONFIG)
+    published = []
+    lcm.Subscribe(CONFIG.command_channel, lambda d: published.append(hand_command_t.decode(d)))
+    assert not wait_for_status(lcm, CONFIG.status_channel, joint_names(PLANT, INSTANCES), 0.05)
+    simulator = Simulator(diagram)  # a diagram run without waiting: it still commands nothing
+    simulator.AdvanceTo(0.02)
+    lcm.HandleSubscriptions(0)
+    assert published and all(m.mode == MODE_NONE and not any(m.torque) for m in published)
+    assert set(reasons_of(diagram, simulator)) == {Reason.NO_STATUS}
+
+
+def reasons_of(diagram, simulator):
+    return diagram.GetSubsystemByName("log.reason").FindLog(simulator.get_context()).data()[0]
+
+
+def test_hand_rejects_commands_within_its_guard_time(peer):
+    peer.run(0.05)
+    driver = peer.hand_log("driver")
+    t = np.arange(driver.shape[1]) * 0.002
+    counts = peer.hand_log("driver_counts")[:, -1]
+    assert counts[2] > 0  # rejected for the guard time
+    early = t < CONFIG.command_guard_time
+    assert np.all(driver[1, early] == -1)  # no command accepted
+    assert np.all(driver[2, early] != Reason.OK)
+    assert driver[0, -1] == MODE_TORQUE and driver[2, -1] == Reason.OK
+
+
+def test_dropped_statuses_never_make_an_unsafe_command(peer):
+    rng = np.random.default_rng(1)
+    status = CONFIG.status_channel
+    peer.to_controller = lambda ch, d: [] if ch == status and rng.random() < 0.1 else [(ch, d)]
+    peer.run(0.5)
+    assert_commands_safe(peer.commands)
+    assert np.mean(reasons(peer) == Reason.OK) > 0.95
+
+
+def test_reordered_statuses_are_dropped_not_used(peer):
+    late, count = [], [0]
+
+    def deliver_every_other_one_late(ch, d):
+        """Statuses 1, 2, 3, 4, 5 ... arrive as 2, 1, 4, 3, ...: each odd one a tick late."""
+        if ch != CONFIG.status_channel:
+            return [(ch, d)]
+        count[0] += 1
+        if count[0] % 2 == 0:
+            return [(ch, d)]
+        out, late[:] = late[:], [(ch, d)]
+        return out
+
+    peer.to_controller = deliver_every_other_one_late
+    peer.run(0.3)
+    counts = peer.controller_log("status_counts")[:, -1]
+    assert counts[2] > 50  # out of order, dropped
+    seqs = [m.status_seq for m in peer.commands]
+    assert np.all(np.diff(seqs) >= 0)
+    assert_commands_safe(peer.commands)
+
+
+def test_a_20ms_freeze_holds_within_5_periods_and_recovers(peer):
+    peer.run(0.1)
+    assert reasons(peer)[-1] == Reason.OK
+    last_status_tick = peer.delivered_status_ticks[-1]
+    peer.hand_alive = False
+    peer.run(0.02)
+    peer.hand_alive = True
+    peer.run(0.05)
+    r = reasons(peer)
+    hold_ticks = np.flatnonzero(r == Reason.STALE_STATUS)
+    assert hold_ticks.size > 0
+    # the reason is logged at each tick: hold in the first tick the status is older than 5 ms
+    assert hold_ticks[0] - last_status_tick == STALE_TICKS + 1
+    assert r[-1] == Reason.OK
+    hold = [m for m in peer.commands if m.mode == MODE_HOLD]
+    assert hold and all(not any(m.torque) for m in hold)
+    assert_commands_safe(peer.commands)
+
+
+def test_a_killed_hand_leaves_the_controller_holding(peer):
+    peer.run(0.1)
+    peer.hand_alive = False
+    peer.run(0.1)
+    r = reasons(peer)
+    assert np.all(r[-90:] == Reason.STALE_STATUS)
+    assert all(m.mode == MODE_HOLD for m in peer.commands[-90:])
+
+
+@pytest.mark.parametrize("fields, name", [
+    ({"position": [math.nan] + [0.0] * 7}, "nan"),
+    ({"num_joints": 7, "joint_name": [f"j{k}" for k in range(7)], "position": [0.0] * 7,
+      "velocity": [0.0] * 7, "torque_measured": [0.0] * 7}, "num_joints"),
+    ({"mode": 9}, "mode"),
+])
+def test_a_bad_status_is_rejected(peer, fields, name):
+    peer.run(0.1)
+    corrupt = [0]
+
+    def inject(ch, d):
+        if ch == CONFIG.status_channel and corrupt[0] < 3:
+            corrupt[0] += 1
+            return [(ch, corrupt_status(d, **fields))]
+        return [(ch, d)]
+
+    peer.to_controller = inject
+    peer.run(0.05)
+    counts = peer.controller_log("status_counts")[:, -1]
+    assert counts[1] == 3
+    assert np.all(np.isfinite(peer.controller_log("finger_state")))
+    assert_commands_safe(peer.commands)
+
+
+@pytest.mark.parametrize("fields", [
+    {"num_joints": 7, "position": [0.0] * 7, "torque": [0.0] * 7},
+    {"torque": [math.inf] * 8},
+    {"mode": -1},
+    {"status_seq": 10 ** 9},
+])
+def test_a_bad_command_is_rejected_by_the_hand(peer, fields):
+    peer.run(0.1)
+    before = peer.hand_log("driver_counts")[:, -1].copy()
+    peer.to_hand = lambda ch, d: [(ch, corrupt_command(d, **fields))]
+    peer.run(0.02)
+    counts = peer.hand_log("driver_counts")[:, -1]
+    assert counts[1] - before[1] >= 17  # invalid (the last ones are still on their way)
+    assert counts[0] - before[0] <= 2  # only the two already on their way when corruption began
+    torque = peer.hand_log("joint_torques")
+    assert np.all(np.isfinite(torque)) and np.all(np.abs(torque) <= LIMITS.torque[:, None] + 1e-12)
+
+
+def test_stale_commands_make_the_hand_hold_position(peer):
+    peer.run(0.2)
+    peer.to_hand = lambda ch, d: []
+    peer.run(0.1)
+    driver = peer.hand_log("driver")
+    stale = np.flatnonzero(driver[2] == Reason.STALE_COMMAND)
+    assert stale.size and driver[0, -1] == MODE_HOLD
+    # it holds from 50 ms after the last command on (log samples every 2 ms)
+    assert abs(stale[0] * 0.002 - (0.2 + CONFIG.stale_command)) <= 0.006
+    v = peer.hand_log("finger_state")[8:, -1]
+    assert np.max(np.abs(v)) < 0.05
+
+
+def test_estop_latches_both_sides_until_released(peer):
+    peer.run(0.1)
+    stop = estop_message(True, "test", "button").encode()
+    for lcm in (peer.hand_lcm, peer.controller_lcm):
+        lcm.Publish(CONFIG.estop_channel, stop)
+    peer.run(0.05)
+    assert reasons(peer)[-1] == Reason.ESTOP and peer.commands[-1].mode == MODE_HOLD
+    assert peer.hand_log("driver")[2, -1] == Reason.ESTOP
+    release = estop_message(False, "test", "released").encode()
+    for lcm in (peer.hand_lcm, peer.controller_lcm):
+        lcm.Publish(CONFIG.estop_channel, release)
+    peer.run(0.05)
+    assert reasons(peer)[-1] == Reason.OK and peer.hand_log("driver")[2, -1] == Reason.OK
+
+
+def guard_output(desired, previous=None, mode=MODE_TORQUE, position=None, age=0.0):
+    builder = DiagramBuilder()
+    guard = builder.AddSystem(CommandGuard(LIMITS, 0.001, CONFIG.stale_status,
+                                           CONFIG.torque_rate_limit))
+    diagram = builder.Build()
+    context = guard.CreateDefaultContext()
+    if previous is not None:
+        context.SetDiscreteState(np.concatenate(([0.0], previous)))
+    guard.GetInputPort("torque_desired").FixValue(context, desired)
+    guard.GetInputPort("mode_desired").FixValue(context, [mode])
+    if position is not None:
+        guard.GetInputPort("position_desired").FixValue(context, position)
+    guard.GetInputPort("state_measured").FixValue(context, np.zeros(16))
+    guard.GetInputPort("status_age").FixValue(context, [age])
+    guard.GetInputPort("estop").FixValue(context, [0.0])
+    del diagram
+    command = guard.GetOutputPort("command").Eval(context)
+    return command[0], command[1:9], command[9:], guard.GetOutputPort("reason").Eval(context)[0]
+
+
+def test_guard_rate_limits_then_clamps_torque():
+    step = CONFIG.torque_rate_limit * 0.001
+    _, _, u, _ = guard_output(np.full(8, 100.0))
+    np.testing.assert_allclose(u, np.full(8, step))
+    _, _, u, _ = guard_output(np.full(8, 100.0), previous=LIMITS.torque)
+    np.testing.assert_allclose(u, LIMITS.torque)
+    _, _, u, _ = guard_output(np.full(8, -100.0), previous=-LIMITS.torque + step / 2)
+    np.testing.assert_allclose(u, -LIMITS.torque)
+
+
+def test_guard_holds_on_nonfinite_torque_stale_status_and_no_status():
+    mode, _, u, reason = guard_output(np.full(8, math.nan))
+    assert (mode, reason) == (MODE_HOLD, Reason.NONFINITE_TORQUE) and not u.any()
+    mode, _, _, reason = guard_output(np.zeros(8), age=CONFIG.stale_status + 1e-4)
+    assert (mode, reason) == (MODE_HOLD, Reason.STALE_STATUS)
+    mode, _, _, reason = guard_output(np.zeros(8), age=NEVER)
+    assert (mode, reason) == (MODE_NONE, Reason.NO_STATUS)
+
+
+def test_guard_clamps_position_targets_to_the_joint_limits():
+    mode, q, u, reason = guard_output(np.zeros(8), mode=MODE_POSITION, position=np.full(8, 10.0))
+    assert mode == MODE_POSITION and reason == Reason.OK and not u.any()
+    np.testing.assert_allclose(q, LIMITS.upper)
+
+
+def test_hand_clamps_position_targets_to_the_joint_limits():
+    config = dc.replace(CONFIG, hold_kp=0.1, hold_kd=0.0, torque_rate_limit=1e6)
+    driver = HandDriver(LIMITS, 0.001, config)
+    context = driver.CreateDefaultContext()
+    header = [1.0, 1.0, 1.0, 0.0, MODE_POSITION]
+    for port, value in (("command_header", header), ("command_position", np.full(8, -10.0)),
+                        ("command_torque", np.zeros(8)), ("state_measured", np.zeros(16)),
+                        ("estop", [0.0])):
+        driver.GetInputPort(port).FixValue(context, value)
+    context.SetTime(0.1)
+    simulator = Simulator(driver, context)
+    simulator.AdvanceTo(0.1015)
+    np.testing.assert_allclose(driver.GetOutputPort("torque").Eval(context),
+                               config.hold_kp * LIMITS.lower)
+    assert driver.GetOutputPort("driver").Eval(context)[0] == MODE_POSITION
+
+
+def test_torque_limits_are_derived_from_the_fingertip_force():
+    # 10 N at the tip: the distal joint's lever is its 18 mm to the tip centre plus r = 15 mm
+    np.testing.assert_allclose(LIMITS.torque[3], 10.0 * (0.018 + 0.015))
+    np.testing.assert_allclose(LIMITS.torque[:4], LIMITS.torque[4:])
+    given = joint_limits(PLANT, INSTANCES, dc.replace(CONFIG, torque_limits=[1, 2, 3, 4]), 0.015)
+    np.testing.assert_allclose(given.torque, [1, 2, 3, 4] * 2)
