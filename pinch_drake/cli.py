@@ -77,6 +77,7 @@ def cmd_simulate(args) -> int:
 
 # Each subsystem registers its own subcommands: add_commands(subparsers) sets `run` on each parser.
 _COMMAND_MODULES: list[str] = [
+    "pinch_drake.analysis.commands",
     "pinch_drake.tactile.commands",
     "pinch_drake.hardware.commands",
 ]

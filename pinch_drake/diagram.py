@@ -8,7 +8,9 @@ from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, ZeroOrderHold
 
+from pinch_drake.analysis.dissipation import DissipationMeter
 from pinch_drake.control import PinchController
+from pinch_drake.control.frame_error import ContactFrameError
 from pinch_drake.scenario import Scenario
 from pinch_drake.station import make_station
 
@@ -26,28 +28,52 @@ LOGGED = {
 
 
 def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Meshcat | None = None,
-                      log_period: float = 0.002) -> Diagram:
+                      log_period: float = 0.002, controller: PinchController | None = None,
+                      meter: bool = False) -> Diagram:
     """Station + PinchController fed with the station's ground-truth contact frames.
 
-    Every signal in LOGGED is recorded by a VectorLogSink named ``log.<name>``.
+    Every signal in LOGGED is recorded by a VectorLogSink named ``log.<name>``; with
+    ``controller.frame_error_deg`` set, the frames pass through ContactFrameError and are logged as
+    ``log.measured_frames``; with ``meter``, a DissipationMeter is logged as ``log.energy``.
+    ``controller`` replaces the scenario's PinchController (tests use it to break eq. control).
     """
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, station_kind))
-    controller = builder.AddNamedSystem("controller", PinchController(scenario.controller))
+    controller = builder.AddNamedSystem(
+        "controller", controller or PinchController(scenario.controller))
     builder.Connect(station.GetOutputPort("fingers.state_measured"),
                     controller.GetInputPort("finger_state"))
-    builder.Connect(station.GetOutputPort("contact_truth.contact_frames"),
-                    controller.GetInputPort("contact_frames"))
+    frames = station.GetOutputPort("contact_truth.contact_frames")
+    logged = dict(LOGGED)
+    systems = {"station": station, "controller": controller}
+    if any(scenario.controller.frame_error_deg):
+        error = builder.AddNamedSystem(
+            "frame_error", ContactFrameError(scenario.controller.frame_error_deg))
+        builder.Connect(frames, error.get_input_port())
+        frames = error.get_output_port()
+        systems["frame_error"] = error
+        logged["measured_frames"] = ("frame_error", "contact_frames")
+    builder.Connect(frames, controller.GetInputPort("contact_frames"))
     torques = controller.GetOutputPort("joint_torques")
-    if not np.isclose(scenario.controller.control_period, scenario.plant.time_step):
+    period = scenario.controller.control_period
+    if period > 0 and not np.isclose(period, scenario.plant.time_step):
         hold = builder.AddNamedSystem(
-            "torque_hold", ZeroOrderHold(scenario.controller.control_period, torques.size()))
+            "torque_hold", ZeroOrderHold(period, torques.size()))
         builder.Connect(torques, hold.get_input_port())
         torques = hold.get_output_port()
     builder.Connect(torques, station.GetInputPort("fingers.torque_commanded"))
+    if meter:
+        energy = builder.AddNamedSystem("dissipation_meter", DissipationMeter(
+            scenario, period=0.0 if station_kind == "reference" else scenario.plant.time_step))
+        builder.Connect(torques, energy.GetInputPort("joint_torques"))
+        for port, source in (("finger_state", "fingers.state_measured"),
+                             ("contact_points", "contact_truth.contact_points"),
+                             ("plant_state", "plant_state")):
+            builder.Connect(station.GetOutputPort(source), energy.GetInputPort(port))
+        systems["dissipation_meter"] = energy
+        logged["energy"] = ("dissipation_meter", "energy")
 
-    systems = {"station": station, "controller": controller}
-    for name, (system, port) in LOGGED.items():
+    for name, (system, port) in logged.items():
         logger = LogVectorOutput(systems[system].GetOutputPort(port), builder, log_period)
         logger.set_name(f"log.{name}")
 

@@ -35,12 +35,19 @@ class ObjectConfig:
 
 @dc.dataclass
 class ControllerConfig:
-    """Parameters of eq. (control): f_d [N], K_v [N m s/rad per joint], r [m], period [s]."""
+    """Parameters of eq. (control): f_d [N], K_v [N m s/rad per joint], r [m], period [s] (0: a
+    continuous-time controller, as analysed in the paper's appendix).
+
+    ``frame_error_deg`` [deg, per contact] is a systematic error of the measured contact surface
+    orientation (section "Simulation results"): the frame the controller receives is the true one
+    turned by this angle about its t_y axis.
+    """
 
     f_d: float = 4.0
     K_v: typing.List[float] = dc.field(default_factory=lambda: [0.07] * 4)
     r: float = 0.015
     control_period: float = 0.001
+    frame_error_deg: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0])
 
 
 @dc.dataclass
@@ -148,7 +155,10 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
     check(all(math.isfinite(k) and k >= 0 for k in c.K_v), "controller.K_v",
           f"damping gains must be >= 0, got {c.K_v}")
     check(_finite_positive(c.r), "controller.r", f"must be a positive radius in m, got {c.r}")
-    check(_finite_positive(c.control_period), "controller.control_period", "must be > 0 s")
+    check(math.isfinite(c.control_period) and c.control_period >= 0, "controller.control_period",
+          f"must be >= 0 s (0: continuous time), got {c.control_period}")
+    check(len(c.frame_error_deg) == 2 and all(abs(e) < 90 for e in c.frame_error_deg),
+          "controller.frame_error_deg", f"needs 2 angles within +-90 deg, got {c.frame_error_deg}")
     check(scenario.object.shape in OBJECT_SHAPES, "object.shape",
           f"unknown shape '{scenario.object.shape}' (choose from {', '.join(OBJECT_SHAPES)})")
     for field, values in (("object.position", scenario.object.position),

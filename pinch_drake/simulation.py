@@ -11,10 +11,13 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, EventStatus
 
-from pinch_drake.diagram import LOGGED, build_closed_loop
+from pinch_drake.control import PinchController
+from pinch_drake.diagram import build_closed_loop
 from pinch_drake.hand import FINGER_NAMES, JOINTS_PER_FINGER
 from pinch_drake.initial import solve_finger_ik, tip_targets_in_contact
 from pinch_drake.scenario import Scenario, perturbed
+from pinch_drake.station.reference import set_reference_initial_state
+from pinch_drake.station.sim import analysis_plant
 
 
 class SimulationError(RuntimeError):
@@ -29,11 +32,14 @@ class SimulationLog:
     t: np.ndarray
     signals: dict[str, np.ndarray]
     wall_time_s: float
+    station_kind: str = "sim"
 
 
 def set_initial_conditions(diagram: Diagram, context, scenario: Scenario) -> np.ndarray:
     """Puts the fingers in the scenario's initial grasp; returns q = [q1; q2]."""
     station = diagram.GetSubsystemByName("station")
+    if not station.HasSubsystemNamed("plant"):
+        return set_reference_initial_state(station, context, scenario)
     plant = station.GetSubsystemByName("plant")
     controller = diagram.GetSubsystemByName("controller")
     plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -54,23 +60,28 @@ def set_initial_conditions(diagram: Diagram, context, scenario: Scenario) -> np.
 
 
 def _finite_state_monitor(diagram: Diagram):
-    plant = diagram.GetSubsystemByName("station").GetSubsystemByName("plant")
+    station = diagram.GetSubsystemByName("station")
+    state = station.GetOutputPort("plant_state")
 
     def monitor(context):
-        x = plant.GetMyContextFromRoot(context).get_discrete_state_vector().value()
-        if not np.all(np.isfinite(x)):
-            return EventStatus.Failed(plant, "non-finite plant state")
+        if not np.all(np.isfinite(state.Eval(station.GetMyContextFromRoot(context)))):
+            return EventStatus.Failed(station, "non-finite plant state")
         return EventStatus.Succeeded()
 
     return monitor
 
 
 def simulate(scenario: Scenario, duration: float | None = None, meshcat: Meshcat | None = None,
-             progress: bool | None = None) -> SimulationLog:
-    """Builds the closed loop for the scenario (jittered by its seed), runs it, returns the logs."""
+             progress: bool | None = None, station_kind: str = "sim",
+             controller: PinchController | None = None, meter: bool = False) -> SimulationLog:
+    """Builds the closed loop for the scenario (jittered by its seed), runs it, returns the logs.
+
+    ``station_kind``, ``controller`` and ``meter`` are those of ``build_closed_loop``.
+    """
     scenario = perturbed(scenario)
     duration = scenario.duration if duration is None else duration
-    diagram = build_closed_loop(scenario, meshcat=meshcat)
+    diagram = build_closed_loop(scenario, station_kind, meshcat=meshcat, controller=controller,
+                                meter=meter)
     simulator = Simulator(diagram)
     set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
     if meshcat is not None:
@@ -79,7 +90,8 @@ def simulate(scenario: Scenario, duration: float | None = None, meshcat: Meshcat
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-    return SimulationLog(scenario, *_collect(diagram, simulator.get_context()), wall_time_s=wall)
+    return SimulationLog(scenario, *_collect(diagram, simulator.get_context(), scenario),
+                         wall_time_s=wall, station_kind=station_kind)
 
 
 def advance(simulator: Simulator, duration: float, progress: bool | None = None) -> float:
@@ -97,7 +109,9 @@ def advance(simulator: Simulator, duration: float, progress: bool | None = None)
         while context.get_time() < duration:
             simulator.AdvanceTo(min(duration, context.get_time() + 0.1))
             bar.update(context.get_time() - bar.n)
-    except (RuntimeError, ValueError) as e:
+    except (RuntimeError, ValueError, SystemExit) as e:
+        # An exception raised in a Python cache-entry callback that Drake calls (e.g. a C++
+        # precondition on a non-finite state) reaches here as SystemExit.
         reason = str(e).strip().splitlines()[0].rstrip(".")
         raise SimulationError(
             f"simulation diverged at t = {context.get_time():.3f} s: {reason}") from None
@@ -106,14 +120,14 @@ def advance(simulator: Simulator, duration: float, progress: bool | None = None)
     return time.perf_counter() - start
 
 
-def _collect(diagram: Diagram, context):
+def _collect(diagram: Diagram, context, scenario: Scenario):
     signals = {}
-    t = None
-    for name in LOGGED:
-        log = diagram.GetSubsystemByName(f"log.{name}").FindLog(context)
-        t = log.sample_times().copy()
-        signals[name] = log.data().copy()
-    plant = diagram.GetSubsystemByName("station").GetSubsystemByName("plant")
+    for logger in diagram.GetSystems():
+        if logger.get_name().startswith("log."):
+            log = logger.FindLog(context)
+            t = log.sample_times().copy()
+            signals[logger.get_name().removeprefix("log.")] = log.data().copy()
+    plant, _ = analysis_plant(scenario)
     body = plant.GetBodyByName("object")
     v0 = plant.num_positions() + body.floating_velocities_start_in_v()
     signals["object_velocity"] = signals["plant_state"][v0:v0 + 6]  # [w; v] in the hand frame

@@ -6,14 +6,15 @@ import time
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
+from pinch_drake.analysis.dissipation import DissipationMeter
 from pinch_drake.analysis.equilibrium import equilibrium_series, tip_positions
 from pinch_drake.control import PinchController
 from pinch_drake.diagram import LOGGED as DIAGRAM_LOGGED
 from pinch_drake.diagram import build_closed_loop
-from pinch_drake.hand import NUM_JOINTS, make_finger_plant, tip_frames
+from pinch_drake.hand import NUM_JOINTS
 from pinch_drake.resources import model_path
 from pinch_drake.scenario import ScenarioError, load_scenario
 from pinch_drake.simulation import simulate
@@ -33,38 +34,9 @@ ACCURACY = 1e-6
 LOG_PERIOD = 5e-4
 
 
-class EnergyMeter(LeafSystem):
-    """Integrates the input power u.v, the spin losses K_s (c1c2.w_rel_i)^2 and the joint damping
-    losses K_v q'^2 [J] as continuous state, so the integrator resolves the torque's steps."""
-
-    def __init__(self, K_s: float, K_v):
-        super().__init__()
-        self._plant, instances = make_finger_plant()
-        self._tips = tip_frames(self._plant, instances)
-        self._context = self._plant.CreateDefaultContext()
-        self._K_s, self._K_v = K_s, np.tile(K_v, 2)
-        self._u = self.DeclareVectorInputPort("torque", NUM_JOINTS)
-        self._x = self.DeclareVectorInputPort("finger_state", 2 * NUM_JOINTS)
-        self._obj = self.DeclareVectorInputPort("object_state", 13)
-        self._c = self.DeclareVectorInputPort("contact_points", 6)
-        self.DeclareContinuousState(3)
-        self.DeclareVectorOutputPort("energy", 3, lambda context, out: out.SetFromVector(
-            context.get_continuous_state_vector().CopyToVector()), {self.all_state_ticket()})
-
-    def DoCalcTimeDerivatives(self, context, derivatives):
-        x, c = self._x.Eval(context), self._c.Eval(context)
-        v = x[NUM_JOINTS:]
-        self._plant.SetPositionsAndVelocities(self._context, x)
-        line = (c[3:] - c[:3]) / np.linalg.norm(c[3:] - c[:3])
-        w_o = self._obj.Eval(context)[7:10]
-        spin = sum(self._K_s * (line @ (f.CalcSpatialVelocityInWorld(self._context).rotational()
-                                        - w_o)) ** 2 for f in self._tips)
-        derivatives.get_mutable_vector().SetFromVector(
-            [self._u.Eval(context) @ v, spin, self._K_v @ v**2])
-
-
 def run_closed_loop(name: str, duration: float):
-    """Reference station + PinchController on the station's contact frames (no torque hold)."""
+    """Reference station + PinchController on the station's contact frames (no torque hold), with
+    the station's own cheat outputs logged too."""
     scenario = load_scenario(name)
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, "reference"))
@@ -75,11 +47,10 @@ def run_closed_loop(name: str, duration: float):
                     controller.GetInputPort("contact_frames"))
     builder.Connect(controller.GetOutputPort("joint_torques"),
                     station.GetInputPort("fingers.torque_commanded"))
-    meter = builder.AddNamedSystem("energy_meter", EnergyMeter(scenario.contact.spin_friction,
-                                                                scenario.controller.K_v))
-    for port, (system, source) in (("torque", (controller, "joint_torques")),
+    meter = builder.AddNamedSystem("energy_meter", DissipationMeter(scenario))
+    for port, (system, source) in (("joint_torques", (controller, "joint_torques")),
                                    ("finger_state", (station, "fingers.state_measured")),
-                                   ("object_state", (station, "object_state")),
+                                   ("plant_state", (station, "plant_state")),
                                    ("contact_points", (station, "contact_truth.contact_points"))):
         builder.Connect(system.GetOutputPort(source), meter.GetInputPort(port))
     systems = {"station": station, "controller": controller, "energy_meter": meter}

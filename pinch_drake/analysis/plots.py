@@ -43,3 +43,37 @@ def plot_time_responses(log: SimulationLog, eq: EquilibriumSeries, path: str) ->
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def plot_passivity(result, path: str) -> None:
+    """V, W, the energy-balance residual e(t) and the three equilibrium conditions of a
+    ``passivity.PassivityResult``."""
+    e, eq = result.energy, result.equilibrium
+    sim = result.log.station_kind != "reference"
+    fig, axes = plt.subplots(4, 1, figsize=(7, 9), sharex=True)
+    axes[0].plot(e.t, e.V, label="V")
+    if sim:
+        axes[0].plot(e.t, e.V + e.contact_elastic, "--", label="V + $E_c$ (tip elastic energy)")
+    axes[0].set_ylabel("storage [J]")
+    axes[1].plot(e.t, e.W, label="W")
+    axes[1].set_ylabel("dissipation W [W]")
+    axes[1].set_yscale("symlog", linthresh=1e-6)
+    axes[2].plot(e.t, e.residual, label="e = V - V(0) + $\\int W$")
+    if sim:
+        axes[2].plot(e.t, e.residual + e.contact_elastic - e.contact_elastic[0], "--",
+                     label="e + $E_c$ - $E_c(0)$ = -(contact losses)")
+    axes[2].set_ylabel("energy residual [J]")
+    axes[3].semilogy(e.t[1:], eq.parallel_angle_deg[1:], label="angle t1t2 / c1c2 [deg]")
+    axes[3].semilogy(e.t[1:], 100 * eq.force_error_rel[1:], label="force error [%]")
+    axes[3].semilogy(e.t[1:], eq.beta_residual_psi_deg[1:], label="|psi - beta_psi| [deg]")
+    axes[3].semilogy(e.t[1:], eq.beta_residual_phi_deg[1:], label="|phi - beta_phi| [deg]")
+    axes[3].set_ylabel("equilibrium conditions")
+    axes[3].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{result.report['scenario']} on the {result.log.station_kind} station: "
+                 f"{result.report['verdict']}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

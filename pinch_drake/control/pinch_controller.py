@@ -44,7 +44,9 @@ class PinchController(LeafSystem):
     Input ports: ``finger_state`` [q1; q2; v1; v2] and ``contact_frames`` [t_x1, t_y1, t_x2, t_y2]
     (hand frame). Output ports: ``joint_torques`` [u1; u2] and ``rolling_angles``
     [phi1, phi2, psi1, psi2]. The rolling angles are discrete state integrated at the control period
-    (forward Euler) from phi1' = t_y1.w_t1, phi2' = -t_y2.w_t2, psi1' = t_x1.w_t1, psi2' = t_x2.w_t2.
+    (forward Euler) from phi1' = t_y1.w_t1, phi2' = -t_y2.w_t2, psi1' = t_x1.w_t1, psi2' = t_x2.w_t2;
+    with ``control_period`` 0 they are continuous state, the continuous-time controller of the
+    paper's appendix (for the reference station and the passivity analysis).
     """
 
     def __init__(self, config: ControllerConfig):
@@ -58,8 +60,13 @@ class PinchController(LeafSystem):
         self._period = config.control_period
         self._state_port = self.DeclareVectorInputPort("finger_state", 2 * NUM_JOINTS)
         self._frames_port = self.DeclareVectorInputPort("contact_frames", 12)
-        self._rolling = self.DeclareDiscreteState(4)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._integrate_rolling)
+        if self._period > 0:
+            self._rolling = self.DeclareDiscreteState(4)
+            self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._integrate_rolling)
+            rolling_ticket = self.xd_ticket()
+        else:
+            self.DeclareContinuousState(4)
+            rolling_ticket = self.xc_ticket()
         # Tip Jacobians and positions, computed once per finger state for the output and update.
         self._kinematics = self.DeclareCacheEntry(
             "tip_kinematics",
@@ -68,9 +75,9 @@ class PinchController(LeafSystem):
         self.DeclareVectorOutputPort(
             "joint_torques", NUM_JOINTS, self._calc_torques,
             prerequisites_of_calc={self._state_port.ticket(), self._frames_port.ticket(),
-                                   self.xd_ticket()})
+                                   rolling_ticket})
         self.DeclareVectorOutputPort(
-            "rolling_angles", 4, self._copy_rolling, prerequisites_of_calc={self.xd_ticket()})
+            "rolling_angles", 4, self._copy_rolling, prerequisites_of_calc={rolling_ticket})
 
     def _calc_kinematics(self, context, value) -> None:
         x = self._state_port.Eval(context)
@@ -85,19 +92,31 @@ class PinchController(LeafSystem):
                   for frame in self.tip_frames)
         value.set_value((J, p))
 
+    def _rolling_angles(self, context) -> np.ndarray:
+        if self._period > 0:
+            return context.get_discrete_state(self._rolling).value()
+        return context.get_continuous_state_vector().CopyToVector()
+
+    def _rolling_rates(self, context) -> np.ndarray:
+        J, _ = self._kinematics.Eval(context)
+        v = self._state_port.Eval(context)[NUM_JOINTS:]
+        return rolling_rates(v, J, self._frames_port.Eval(context))
+
     def _calc_torques(self, context, output: BasicVector) -> None:
         J, p = self._kinematics.Eval(context)
         v = self._state_port.Eval(context)[NUM_JOINTS:]
         output.SetFromVector(controller_torques(
-            v, J, p, self._frames_port.Eval(context),
-            context.get_discrete_state(self._rolling).value(), self._f_d, self._K_v, self._r))
+            v, J, p, self._frames_port.Eval(context), self._rolling_angles(context),
+            self._f_d, self._K_v, self._r))
 
     def _integrate_rolling(self, context, discrete_state) -> None:
-        J, _ = self._kinematics.Eval(context)
-        v = self._state_port.Eval(context)[NUM_JOINTS:]
-        rates = rolling_rates(v, J, self._frames_port.Eval(context))
-        rolling = context.get_discrete_state(self._rolling).value()
-        discrete_state.set_value(self._rolling, rolling + self._period * rates)
+        discrete_state.set_value(
+            self._rolling, self._rolling_angles(context) + self._period * self._rolling_rates(context))
+
+    def DoCalcTimeDerivatives(self, context, derivatives) -> None:
+        if self._period > 0:
+            return  # Drake calls it for a system with no continuous state too
+        derivatives.get_mutable_vector().SetFromVector(self._rolling_rates(context))
 
     def _copy_rolling(self, context, output: BasicVector) -> None:
-        output.SetFromVector(context.get_discrete_state(self._rolling).value())
+        output.SetFromVector(self._rolling_angles(context))

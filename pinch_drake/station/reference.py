@@ -414,3 +414,11 @@ def set_reference_initial_state(station: Diagram, context, scenario: Scenario) -
             f"{1e3 * MANIFOLD_TOLERANCE:g} mm")
     dynamics.GetMyMutableContextFromRoot(context).SetContinuousState(x)
     return q
+
+
+def station_state_from_plant_state(scenario: Scenario, plant_state: np.ndarray) -> np.ndarray:
+    """The reference station's continuous state from its ``plant_state`` output (inverts the
+    layout of ``sim_plant_state_matrix``)."""
+    fingers_and_object = sim_plant_state_matrix(scenario).T @ plant_state
+    finger, obj = fingers_and_object[:2 * NUM_JOINTS], fingers_and_object[2 * NUM_JOINTS:]
+    return np.concatenate([finger, obj[0:3], obj[3:7], obj[10:13], obj[7:10]])

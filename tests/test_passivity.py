@@ -1,0 +1,138 @@
+"""verify-passivity: the appendix's energy balance, the equilibrium, the linearisation, and a
+broken controller that makes the check fail."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pinch_drake.analysis.linearization import linearize_at_equilibrium
+from pinch_drake.analysis.passivity import DVDT_TOLERANCE, verify_passivity
+from pinch_drake.contact_frames import normal, unpack
+from pinch_drake.control import PinchController
+from pinch_drake.control.frame_error import ContactFrameError
+from pinch_drake.hand import NUM_JOINTS
+from pinch_drake.scenario import load_scenario
+from pinch_drake.station.reference import station_state_from_plant_state
+
+REPORT_KEYS = {"station", "V0", "V_end", "max_dVdt", "energy_residual_rel",
+               "constraint_drift_max", "eig_max_real", "zero_eigs", "equilibrium"}
+
+
+class FlippedDamping(PinchController):
+    """Eq. (control) with the sign of -K_v q' flipped: the joints are driven, not damped."""
+
+    def _calc_torques(self, context, output):
+        super()._calc_torques(context, output)
+        v = self._state_port.Eval(context)[NUM_JOINTS:]
+        output.SetFromVector(output.value() + 2 * self._K_v * v)
+
+
+def cli(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "pinch_drake.cli", *args], capture_output=True,
+                          text=True, stdin=subprocess.DEVNULL, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def cube():
+    return verify_passivity(load_scenario("sim_cube"), "reference", 3.0, progress=False)
+
+
+def test_reference_cube_passes(cube):
+    r = cube.report
+    assert cube.passed, cube.reasons
+    assert REPORT_KEYS <= r.keys()
+    assert r["energy_residual_rel"] <= 1e-4 and r["max_dVdt"] <= DVDT_TOLERANCE
+    assert r["constraint_drift_max"] <= 1e-6
+    assert r["eig_max_real"] <= 1e-6
+    assert r["zero_eigs"] == r["equilibrium_manifold_dim"] > 0
+    assert r["V_end"] < r["V0"] - 0.9 * r["dissipated_J"]
+    eq = r["equilibrium"]
+    assert eq["parallel_angle_deg"] <= 0.1 and eq["force_error_rel"] <= 0.01
+    assert eq["beta_residual_deg"] <= 0.1
+
+
+def test_dissipation_meter_agrees_with_the_logged_joint_speeds(cube):
+    """int W_joint from the meter against a trapezoidal integral of K_v q'^2 over the log."""
+    log = cube.log
+    v = log.signals["finger_state"][NUM_JOINTS:]
+    K_v = np.tile(log.scenario.controller.K_v, 2)
+    integral = np.trapezoid(K_v @ v**2, log.t)
+    assert log.signals["energy"][2, -1] == pytest.approx(integral, rel=1e-2)
+    assert np.all(cube.energy.W >= -1e-12)
+
+
+def test_flipped_damping_fails_with_a_reason():
+    result = verify_passivity(load_scenario("sim_cube"), "reference", 0.2, progress=False,
+                              make_controller=FlippedDamping)
+    assert not result.passed
+    assert any(reason.startswith("V increased") for reason in result.reasons), result.reasons
+    assert result.report["eig_max_real"] > 1.0
+
+
+def test_linearisation_sees_the_flipped_damping(cube):
+    """The same equilibrium (damping does not move it) is unstable with the sign flipped."""
+    log = cube.log
+    x = station_state_from_plant_state(log.scenario, log.signals["plant_state"][:, -1])
+    rolling = log.signals["rolling_angles"][:, -1]
+    good = linearize_at_equilibrium(log.scenario, x, rolling)
+    bad = linearize_at_equilibrium(log.scenario, x, rolling, FlippedDamping)
+    assert good.eig_max_real <= 1e-6 and bad.eig_max_real > 1.0
+    assert good.equilibrium_residual < 1e-6 and bad.equilibrium_residual < 1e-6
+
+
+def test_sim_station_creates_no_energy():
+    """With compliant tips V alone is not monotone; V plus the tips' elastic energy is."""
+    result = verify_passivity(load_scenario("sim_cube"), "sim", 1.0, progress=False)
+    contact = result.report["contact"]
+    assert contact["energy_created_rel"] <= 1e-4
+    assert contact["max_dVdt_with_elastic"] <= DVDT_TOLERANCE
+    assert contact["elastic_energy_max_J"] > 1e-5
+    assert abs(contact["unaccounted_J"]) <= 1e-4 * result.report["V0"]
+    assert result.report["max_dVdt"] > DVDT_TOLERANCE  # what the elastic term accounts for
+    assert all(reason.startswith("equilibrium not reached") for reason in result.reasons)
+
+
+def test_frame_error_turns_each_frame_about_its_t_y():
+    scenario = load_scenario("sim_cube")
+    frames = np.concatenate([[0, 0, -1], [0, 1, 0], [0, 0, 1], [0, -1, 0]]).astype(float)
+    error = ContactFrameError([30.0, -15.0])
+    context = error.CreateDefaultContext()
+    error.get_input_port().FixValue(context, frames)
+    out = error.get_output_port().Eval(context)
+    t_x1, t_y1, t_x2, t_y2 = unpack(out)
+    true = unpack(frames)
+    assert np.allclose([t_y1, t_y2], [true[1], true[3]])
+    assert math.degrees(math.acos(t_x1 @ true[0])) == pytest.approx(30.0)
+    assert math.degrees(math.acos(t_x2 @ true[2])) == pytest.approx(15.0)
+    # Right-handed, and turned the right way about t_y: n_z' = R(t_y, e) n_z.
+    assert np.allclose(normal(t_x1, t_y1), math.cos(math.radians(30)) * normal(*true[:2])
+                       + math.sin(math.radians(30)) * true[0])
+    assert scenario.controller.frame_error_deg == [0.0, 0.0]
+
+
+def test_cli_reports_fail_with_exit_1_and_writes_the_figures(tmp_path):
+    out = tmp_path / "p.json"
+    run = cli("verify-passivity", "sim_cube", "--duration", "0.3", "--json", str(out))
+    assert run.returncode == 1, run.stderr
+    assert "FAIL: equilibrium not reached" in run.stdout
+    report = json.loads(out.read_text())
+    assert REPORT_KEYS <= report.keys() and report["verdict"] == "FAIL"
+    assert report["energy_residual_rel"] <= 1e-4  # passive all along, just not settled yet
+
+
+@pytest.mark.parametrize("setting, field", [
+    ("controller:\n  f_d: 0.0\n", "controller.f_d"),
+    ("initial:\n  q: [0, 0, 0.9, 0.65, 0, 0, 0.9, 0.65]\n", "from the object's surface"),
+])
+def test_cli_bad_input_is_one_line(tmp_path, setting, field):
+    scenario = tmp_path / "bad.yaml"
+    scenario.write_text("name: bad\n" + setting)
+    run = cli("verify-passivity", str(scenario), "--duration", "0.1", "--json",
+              str(tmp_path / "out.json"))
+    assert run.returncode == 2
+    assert field in run.stderr and len(run.stderr.strip().splitlines()) == 1, run.stderr
+    assert not (tmp_path / "out.json").exists()
