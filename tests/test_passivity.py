@@ -136,3 +136,16 @@ def test_cli_bad_input_is_one_line(tmp_path, setting, field):
     assert run.returncode == 2
     assert field in run.stderr and len(run.stderr.strip().splitlines()) == 1, run.stderr
     assert not (tmp_path / "out.json").exists()
+
+
+def test_frame_error_experiment_compares_two_equilibria(tmp_path):
+    out, plot = tmp_path / "e.json", tmp_path / "e.png"
+    run = cli("experiment", "frame-error", "--duration", "0.3", "--json", str(out), "--plot",
+              str(plot))
+    assert run.returncode == 1, run.stderr  # 0.3 s is too short to settle
+    report = json.loads(out.read_text())
+    assert report["errors_deg"] == [-30.0, -15.0]
+    assert report["without_error"]["scenario"] == report["with_error"]["scenario"]
+    assert report["equilibrium_shift"]["object_position_mm"] > 0
+    assert report["with_error"]["energy_residual_rel"] <= 1e-4  # still passive with the error
+    assert plot.stat().st_size > 20_000

@@ -56,9 +56,9 @@ def equilibrium_series(signals: dict, f_d: float) -> EquilibriumSeries:
     f = signals["contact_forces"]
     force = np.vstack([np.linalg.norm(f[:3], axis=0), np.linalg.norm(f[3:], axis=0)])
     force_error = np.max(np.abs(force - f_d), axis=0) / f_d
-    # Condition 3 holds in the frames the controller was given (measured_frames, when the run
-    # had a frame error; the true frames otherwise).
-    frames = signals.get("measured_frames", signals["contact_frames"])
+    # The true frames, also when the controller was given erroneous ones (measured_frames): the
+    # equilibrium manifold is the physical one (section "Simulation results", Fig. sysfp090err).
+    frames = signals["contact_frames"]
     t_x = (frames[0:3], frames[6:9])
     t_y = (frames[3:6], frames[9:12])
     phi1, phi2, psi1, psi2 = signals["rolling_angles"]

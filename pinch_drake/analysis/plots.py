@@ -6,6 +6,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 from pinch_drake.analysis.equilibrium import EquilibriumSeries  # noqa: E402
 from pinch_drake.hand import NUM_JOINTS  # noqa: E402
@@ -74,6 +75,65 @@ def plot_passivity(result, path: str) -> None:
         ax.legend(fontsize=7)
     fig.suptitle(f"{result.report['scenario']} on the {result.log.station_kind} station: "
                  f"{result.report['verdict']}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _finger_chains(plant, context, fingers):
+    """Per finger, the points base, link0..link3 origins and the tip centre, in the hand frame."""
+    chains = []
+    for finger in fingers:
+        points = [plant.GetBodyByName(name, finger).EvalPoseInWorld(context).translation()
+                  for name in ("base", "link0", "link1", "link2", "link3")]
+        points.append(plant.GetFrameByName("tip_center", finger).CalcPoseInWorld(context)
+                      .translation())
+        chains.append(np.array(points))
+    return chains
+
+
+def _outline_xz(model, X_HB, samples: int = 180) -> np.ndarray:
+    """The object's silhouette in the hand's x-z plane: its support points in x-z directions."""
+    R, p = X_HB.rotation().matrix(), X_HB.translation()
+    angles = np.linspace(0, 2 * np.pi, samples, endpoint=False)
+    far = [p + np.array([np.cos(a), 0.0, np.sin(a)]) for a in angles]
+    return np.array([model.closest(R, p, point)[0] for point in far])[:, [0, 2]]
+
+
+def plot_equilibria(logs, labels, path: str) -> None:
+    """Fig. sysfp090err: the final configurations of runs overlaid, seen along the hand's y axis:
+    finger links, tip circles, the object's outline and the lines t1t2 and c1c2."""
+    from matplotlib.patches import Circle, Polygon
+
+    from pinch_drake.station.reference import load_object_model
+    from pinch_drake.station.sim import analysis_plant
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for log, label, color in zip(logs, labels, ("tab:brown", "tab:gray", "tab:blue")):
+        plant, fingers = analysis_plant(log.scenario)
+        context = plant.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(context, log.signals["plant_state"][:, -1])
+        X_HB = plant.GetBodyByName("object").EvalPoseInWorld(context)
+        model = load_object_model(log.scenario.object.shape)
+        ax.add_patch(Polygon(_outline_xz(model, X_HB), closed=True, fill=False, color=color,
+                             lw=1.5))
+        for chain in _finger_chains(plant, context, fingers):
+            ax.plot(chain[:, 0], chain[:, 2], "-o", color=color, ms=3, lw=2.5, alpha=0.8)
+            ax.add_patch(Circle((chain[-1, 0], chain[-1, 2]), log.scenario.controller.r,
+                                fill=False, color=color, lw=1.5))
+        c = log.signals["contact_points"][:, -1]
+        tips = [chain[-1] for chain in _finger_chains(plant, context, fingers)]
+        ax.plot([tips[0][0], tips[1][0]], [tips[0][2], tips[1][2]], ":", color=color, lw=1)
+        ax.plot([c[0], c[3]], [c[2], c[5]], "--", color=color, lw=1)
+        ax.plot([], [], color=color, lw=2.5, label=label)
+    ax.plot([], [], "k:", lw=1, label="t1t2")
+    ax.plot([], [], "k--", lw=1, label="c1c2")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower center")
+    ax.set_title("Equilibria overlaid (cf. the paper's Fig. sysfp090err)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
