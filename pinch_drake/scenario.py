@@ -14,9 +14,9 @@ import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
-from pinch_drake.resources import ResourceError, diagram_path
+from pinch_drake.resources import ResourceError, diagram_path, model_path
 
-OBJECT_SHAPES = ("cube", "trapezoid", "sphere")
+OBJECT_SHAPES = ("cube", "trapezoid", "sphere", "ellipsoid")
 STATION_CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar")
 
 
@@ -26,7 +26,9 @@ class ScenarioError(ValueError):
 
 @dc.dataclass
 class ObjectConfig:
-    """The grasped object: one of the paper's three (Fig. sys00), placed in the hand base frame."""
+    """The grasped object, placed in the hand base frame: one of the paper's three (Fig. sys00),
+    the bundled ellipsoid, or the path of an SDF file (relative to the scenario file) with one
+    link named ``object``, its frame at the centre of mass, and one convex collision geometry."""
 
     shape: str = "cube"
     position: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
@@ -138,6 +140,8 @@ def load_scenario(path_or_name) -> Scenario:
         scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=Scenario())
     except RuntimeError as e:
         raise ScenarioError(f"{path}: {_first_line(e)}") from None
+    if scenario.object.shape.endswith(".sdf"):
+        scenario.object.shape = str((path.parent / scenario.object.shape).resolve())
     validate(scenario, where=str(path))
     return scenario
 
@@ -159,8 +163,10 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
           f"must be >= 0 s (0: continuous time), got {c.control_period}")
     check(len(c.frame_error_deg) == 2 and all(abs(e) < 90 for e in c.frame_error_deg),
           "controller.frame_error_deg", f"needs 2 angles within +-90 deg, got {c.frame_error_deg}")
-    check(scenario.object.shape in OBJECT_SHAPES, "object.shape",
-          f"unknown shape '{scenario.object.shape}' (choose from {', '.join(OBJECT_SHAPES)})")
+    shape = scenario.object.shape
+    check(shape in OBJECT_SHAPES or (shape.endswith(".sdf") and Path(shape).is_file()),
+          "object.shape", f"unknown shape '{shape}' (choose from {', '.join(OBJECT_SHAPES)}, or "
+                          f"give the path of an existing .sdf file)")
     for field, values in (("object.position", scenario.object.position),
                           ("object.rpy_deg", scenario.object.rpy_deg),
                           ("initial.tip1", scenario.initial.tip1),
@@ -208,6 +214,11 @@ def perturbed(scenario: Scenario) -> Scenario:
     out.object.rpy_deg = (np.asarray(scenario.object.rpy_deg)
                           + rng.uniform(-1, 1, 3) * i.object_jitter_deg).tolist()
     return out
+
+
+def object_model_file(shape: str) -> Path:
+    """The SDF file of ``object.shape``: a bundled model, or the user's file."""
+    return Path(shape) if shape.endswith(".sdf") else model_path(f"sdf/{shape}.sdf")
 
 
 def _finite_positive(x: float) -> bool:

@@ -149,3 +149,45 @@ def test_frame_error_experiment_compares_two_equilibria(tmp_path):
     assert report["equilibrium_shift"]["object_position_mm"] > 0
     assert report["with_error"]["energy_residual_rel"] <= 1e-4  # still passive with the error
     assert plot.stat().st_size > 20_000
+
+
+def _object_sdf(folder, name: str, vertices, faces) -> None:
+    """An object file as a user writes one: an OBJ mesh declared convex in an SDF, a scenario."""
+    with open(folder / f"{name}.obj", "w") as f:
+        f.writelines(f"v {x:g} {y:g} {z:g}\n" for x, y, z in vertices)
+        f.writelines("f " + " ".join(str(k + 1) for k in face) + "\n" for face in faces)
+    (folder / f"{name}.sdf").write_text(f"""<?xml version="1.0"?>
+<sdf version="1.9" xmlns:drake="http://drake.mit.edu"><model name="{name}"><link name="object">
+<inertial><mass>0.0021</mass><inertia><ixx>1e-7</ixx><iyy>1e-7</iyy><izz>1e-7</izz>
+<ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial>
+<collision name="c"><geometry><mesh><uri>{name}.obj</uri><drake:declare_convex/></mesh>
+</geometry></collision></link></model></sdf>""")
+    (folder / f"{name}.yaml").write_text(f"name: {name}\nobject:\n  shape: {name}.sdf\n")
+
+
+def test_non_convex_and_degenerate_objects_are_one_line_errors(tmp_path):
+    L = [(0, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2)]
+    prism = [(0.02 * x - 0.02, 0.02 * y - 0.02, 0.02 * z - 0.01) for z in (0, 1) for x, y in L]
+    sides = [[k, (k + 1) % 6, (k + 1) % 6 + 6, k + 6] for k in range(6)]
+    _object_sdf(tmp_path, "l_prism", prism, [[5, 4, 3, 2, 1, 0], list(range(6, 12))] + sides)
+    _object_sdf(tmp_path, "flat", [(0, 0, 0), (0.02, 0, 0), (0, 0.02, 0), (0.02, 0.02, 0)],
+                [[0, 1, 3, 2]])
+    for name, reason in (("l_prism", "not convex"), ("flat", "degenerate")):
+        for command in ("verify-passivity", "simulate"):
+            run = cli(command, str(tmp_path / f"{name}.yaml"), "--duration", "0.1")
+            assert run.returncode == 2, run.stderr
+            lines = run.stderr.strip().splitlines()
+            assert len(lines) == 1 and f"object.shape: {name}.sdf" in lines[0] and reason in lines[0]
+
+
+def test_the_ellipsoid_is_grasped_on_both_stations():
+    reference = verify_passivity(load_scenario("sim_ellipsoid"), "reference", 0.5, progress=False)
+    sim = verify_passivity(load_scenario("sim_ellipsoid"), "sim", 0.5, progress=False)
+    assert reference.report["energy_residual_rel"] <= 1e-4
+    assert reference.report["constraint_drift_max"] <= 1e-6
+    # Not the 1e-4 of the paper's shapes: the ellipsoid-sphere penetration that the elastic energy
+    # is computed from is FCL's iterative estimate (1.2e-3 V0 measured at 0.5 s).
+    assert sim.report["contact"]["energy_created_rel"] <= 5e-3
+    for result in (reference, sim):
+        assert result.report["equilibrium"]["force_error_rel"] < 0.1
+        assert result.equilibrium.parallel_angle_deg[1] >= 5.0  # the start is not antipodal

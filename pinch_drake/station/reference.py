@@ -29,12 +29,6 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.geometry import Box as DrakeBox
-from pydrake.geometry import Convex, Ellipsoid as DrakeEllipsoid, Mesh, SceneGraph
-from pydrake.geometry import Sphere as DrakeSphere
-from pydrake.math import RigidTransform
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import (BasicVector, Diagram, DiagramBuilder, LeafSystem,
                                        ValueProducer)
@@ -45,9 +39,8 @@ from pinch_drake.contact_frames import cross
 from pinch_drake.hand import (NUM_JOINTS, TIP_RADIUS, finger_state_selector, make_finger_plant,
                               tip_frames)
 from pinch_drake.initial import solve_finger_ik, touching_target
-from pinch_drake.resources import model_path
 from pinch_drake.scenario import Scenario, ScenarioError
-from pinch_drake.station.convex import Box, ConvexPolytope, ConvexShape, Ellipsoid, Sphere
+from pinch_drake.station.object_model import ObjectModel, load_object_model
 from pinch_drake.station.sim import analysis_plant, object_pose
 
 NUM_STATES = 2 * NUM_JOINTS + 13
@@ -88,60 +81,6 @@ def rotation_exp(w: np.ndarray) -> np.ndarray:
         return np.eye(3) + skew(w)
     K = skew(w / angle)
     return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-
-
-@dc.dataclass(frozen=True)
-class ObjectModel:
-    """The rigid object: mass, rotational inertia about its centre of mass (the body origin) in
-    the body frame B, and its surface, posed in B by X_BG."""
-
-    mass: float
-    inertia: np.ndarray
-    shape: ConvexShape
-    X_BG: RigidTransform
-
-    def closest(self, R_HB, p_HB, p_H):
-        """(c, n, d) of ``ConvexShape.closest`` for the hand-frame point p_H, in the hand frame."""
-        R_BG, p_BG = self.X_BG.rotation().matrix(), self.X_BG.translation()
-        R_HG, p_HG = R_HB @ R_BG, R_HB @ p_BG + p_HB
-        c, n, d = self.shape.closest(R_HG.T @ (p_H - p_HG))
-        return R_HG @ c + p_HG, R_HG @ n, d
-
-
-def shape_from_drake(shape) -> ConvexShape:
-    """The closest-point shape of a Drake collision shape (box, sphere, ellipsoid, convex mesh)."""
-    if isinstance(shape, DrakeBox):
-        return Box(0.5 * shape.size())
-    if isinstance(shape, DrakeSphere):
-        return Sphere(shape.radius())
-    if isinstance(shape, DrakeEllipsoid):
-        return Ellipsoid([shape.a(), shape.b(), shape.c()])
-    if isinstance(shape, (Convex, Mesh)):
-        return ConvexPolytope.from_obj(shape.source().path(), shape.scale3())
-    raise ValueError(f"reference station: unsupported object shape {type(shape).__name__}")
-
-
-def load_object_model(shape_name: str) -> ObjectModel:
-    """Mass, inertia and collision shape of ``models/sdf/<shape_name>.sdf``."""
-    plant = MultibodyPlant(time_step=0.0)
-    scene_graph = SceneGraph()
-    plant.RegisterAsSourceForSceneGraph(scene_graph)
-    (model,) = Parser(plant).AddModels(str(model_path(f"sdf/{shape_name}.sdf")))
-    plant.Finalize()
-    body = plant.GetBodyByName("object", model)
-    if np.linalg.norm(body.default_com()) > 1e-9:
-        raise ValueError(f"{shape_name}.sdf: the reference station needs the body frame at the "
-                         f"centre of mass (it is at {body.default_com().tolist()})")
-    geometries = plant.GetCollisionGeometriesForBody(body)
-    if len(geometries) != 1:
-        raise ValueError(f"{shape_name}.sdf: needs exactly one collision geometry, "
-                         f"got {len(geometries)}")
-    inspector = scene_graph.model_inspector()
-    return ObjectModel(
-        mass=body.default_mass(),
-        inertia=body.default_rotational_inertia().CopyToFullMatrix3(),
-        shape=shape_from_drake(inspector.GetShape(geometries[0])),
-        X_BG=inspector.GetPoseInFrame(geometries[0]))
 
 
 @dc.dataclass

@@ -12,8 +12,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, ZeroOrderHold
 
 from pinch_drake.hand import (add_fingers, finger_actuation_selector, finger_state_selector)
-from pinch_drake.resources import model_path
-from pinch_drake.scenario import ContactConfig, Scenario, ScenarioError
+from pinch_drake.scenario import ContactConfig, Scenario, ScenarioError, object_model_file
+from pinch_drake.station.object_model import load_object_model
 from pinch_drake.station.contact_truth import ContactTruth
 from pinch_drake.station.spin_friction import SpinFriction
 
@@ -66,7 +66,7 @@ def add_hand_and_object(builder: DiagramBuilder, scenario: Scenario):
     plant.set_name("plant")
     fingers = add_fingers(plant)
     shape = scenario.object.shape
-    (obj,) = Parser(plant).AddModels(str(model_path(f"sdf/{shape}.sdf")))
+    (obj,) = Parser(plant).AddModels(str(object_model_file(shape)))
     plant.mutable_gravity_field().set_gravity_vector(GRAVITY if scenario.gravity else np.zeros(3))
     tip_props = _contact_properties(scenario.contact, compliant=True)
     tips = [_set_collision_properties(plant, scene_graph, plant.GetBodyByName("link3", f),
@@ -92,8 +92,10 @@ def make_sim_station(scenario: Scenario) -> Diagram:
     ``fingers.state_measured`` [q1; q2; v1; v2], ``fingers.torque_commanded`` [u1; u2] (input),
     ``fingers.torque_measured``; cheats: ``contact_truth.contact_frames``, ``.contact_forces``,
     ``.contact_points``, ``.signed_distance``, ``plant_state``, ``contact_results``,
-    ``query_object``.
+    ``query_object``. Raises ScenarioError if the object is not one convex body (its mesh would
+    otherwise be replaced by its convex hull without a word).
     """
+    load_object_model(scenario.object.shape)
     builder = DiagramBuilder()
     plant, scene_graph, fingers, _, tips, object_geometry = add_hand_and_object(builder, scenario)
 
