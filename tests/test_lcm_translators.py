@@ -149,3 +149,24 @@ def test_hardware_station_has_the_sim_stations_finger_ports_and_no_cheats():
     assert "fingers.torque_commanded" in names(hardware, "in")
     assert not any(n.startswith(("contact_truth", "plant_state", "contact_results", "query"))
                    for n in names(hardware, "out"))
+
+
+def test_tactile_node_publishes_processed_frames_of_a_video(tmp_path):
+    import cv2
+
+    from pinch_drake.hardware.tactile_node import open_camera, publish_frames
+    from pinch_drake.tactile.process import process_frame
+
+    frames = [RNG.integers(0, 256, size=(270, 480), dtype=np.uint8) for _ in range(3)]
+    path = tmp_path / "camera.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"FFV1"), 30, (480, 270), False)
+    for f in frames:
+        writer.write(f)
+    writer.release()
+    sent = []
+    assert publish_frames(open_camera(str(path)), 1, sent.append) == 3
+    first = tactile_image_t.decode(sent[0].encode())
+    assert (first.sensor_id, first.width, first.height) == (1, 240, 135)
+    expected = process_frame(frames[0])  # FFV1 is lossless
+    received = output(TactileImageReceiver(1), "image", lcm_message=first)
+    np.testing.assert_array_equal(received, expected)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses as dc
+import gc
 import time
 
 import numpy as np
@@ -17,6 +18,7 @@ class LoopTiming:
     is the nominal wall-clock period (the control period / the real-time rate)."""
 
     period: float
+    dues: np.ndarray
     starts: np.ndarray
     work: np.ndarray
     cpu: np.ndarray
@@ -24,18 +26,17 @@ class LoopTiming:
 
     def summary(self) -> dict:
         """``rate_hz``, ``jitter_ms`` {p50, p99, max} of |period - nominal|, ``missed_deadlines``
-        (ticks whose work ended after the next tick was due, plus ticks skipped to catch up), the
-        longest period and the work time per tick."""
+        (ticks whose work ended after the next tick was due, plus periods lost when a tick started
+        more than a period late), the longest period and the work time per tick."""
         periods = np.diff(self.starts)
         jitter = np.abs(periods - self.period) * 1e3
         ends = self.starts + self.work
-        due = self.starts[0] + self.period * np.arange(1, len(self.starts) + 1)
         return {
             "rate_hz": float(len(periods) / (self.starts[-1] - self.starts[0])),
             "ticks": int(len(self.starts)),
             "jitter_ms": {"p50": float(np.percentile(jitter, 50)),
                           "p99": float(np.percentile(jitter, 99)), "max": float(jitter.max())},
-            "missed_deadlines": int(np.sum(ends > due + 1e-6) + self.skipped),
+            "missed_deadlines": int(np.sum(ends > self.dues + self.period)),
             "skipped_ticks": int(self.skipped),
             "max_period_ms": float(periods.max() * 1e3),
             "periods_over_5ms": int(np.sum(periods > 0.005)),
@@ -48,35 +49,42 @@ class LoopTiming:
 
 
 def run_real_time(simulator, period: float, duration: float, rate: float = 1.0,
-                  should_stop=lambda: False, on_tick=None) -> LoopTiming:
+                  should_stop=lambda: False) -> LoopTiming:
     """Advances the simulator to k * period at wall time t_0 + k * period / rate, k = 1, 2, ...,
     until its time has advanced by ``duration``.
 
-    A tick that starts more than a period late skips ahead to the current tick (the simulator still
-    advances through the skipped ticks' events in one go), counted in ``skipped``.
+    A tick that starts more than a period late does not try to catch up (a burst of ticks would
+    advance the hand or the controller by several periods without exchanging a message): the
+    schedule restarts from it, so the diagram's time falls behind the wall clock; ``skipped``
+    counts the periods lost. The garbage collector is off meanwhile (its pauses are milliseconds).
     """
     n = int(round(duration / period))
     wall_period = period / rate
-    starts, work, cpu = np.empty(n), np.empty(n), np.empty(n)
+    dues, starts, work, cpu = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     t_sim0 = simulator.get_context().get_time()
-    t0 = time.monotonic()
-    k, i, skipped = 1, 0, 0
-    while k <= n and not should_stop():
-        due = t0 + k * wall_period
-        delay = due - time.monotonic() - SPIN
-        if delay > 0:
-            time.sleep(delay)
-        while time.monotonic() < due:
-            pass
-        start, cpu_start = time.monotonic(), time.thread_time()
-        late = int((start - due) / wall_period)
-        if late > 0:
-            skipped += min(late, n - k)
-            k = min(n, k + late)
-        simulator.AdvanceTo(t_sim0 + k * period)
-        if on_tick is not None:
-            on_tick()
-        starts[i], work[i] = start, time.monotonic() - start
-        cpu[i] = time.thread_time() - cpu_start
-        k, i = k + 1, i + 1
-    return LoopTiming(wall_period, starts[:i], work[:i], cpu[:i], skipped)
+    gc.collect()
+    gc.disable()
+    try:
+        t0 = time.monotonic()
+        k, i, skipped = 1, 0, 0
+        while k <= n and not should_stop():
+            due = t0 + k * wall_period
+            delay = due - time.monotonic() - SPIN
+            if delay > 0:
+                time.sleep(delay)
+            while time.monotonic() < due:
+                pass
+            start, cpu_start = time.monotonic(), time.thread_time()
+            late = int((start - due) / wall_period)
+            if late > 0:
+                skipped += late
+                t0 += late * wall_period
+                due += late * wall_period
+            simulator.AdvanceTo(t_sim0 + k * period)
+            dues[i], starts[i], work[i] = due, start, time.monotonic() - start
+            cpu[i] = time.thread_time() - cpu_start
+            k, i = k + 1, i + 1
+    finally:
+        gc.enable()
+
+    return LoopTiming(wall_period, dues[:i], starts[:i], work[:i], cpu[:i], skipped)
