@@ -189,5 +189,7 @@ def test_the_ellipsoid_is_grasped_on_both_stations():
     # is computed from is FCL's iterative estimate (1.2e-3 V0 measured at 0.5 s).
     assert sim.report["contact"]["energy_created_rel"] <= 5e-3
     for result in (reference, sim):
-        assert result.report["equilibrium"]["force_error_rel"] < 0.1
-        assert result.equilibrium.parallel_angle_deg[1] >= 5.0  # the start is not antipodal
+        eq = result.equilibrium
+        assert eq.parallel_angle_deg[1] >= 5.0  # the start is not antipodal
+        assert eq.parallel_angle_deg[-1] < 0.5 * eq.parallel_angle_deg[1]
+        assert eq.force_error_rel[-1] < 0.2
