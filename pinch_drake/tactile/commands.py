@@ -16,6 +16,16 @@ from pinch_drake.output import UserError, write_atomically, write_json
 DEFAULT_TEST_SEED = 2021
 
 
+def _command_line(command: str, args, options) -> str:
+    """The command that reproduces this run, every option spelled out."""
+    words = ["pinch-drake", "tactile", command]
+    for name in options:
+        value = getattr(args, name)
+        if value is not None:
+            words += ["--" + name.replace("_", "-"), str(value)]
+    return " ".join(shlex.quote(w) for w in words)
+
+
 def _sensor(value: str) -> int:
     if value not in ("1", "2"):
         raise UserError(f"--sensor: 1 or 2, got {value!r}")
@@ -58,6 +68,9 @@ def cmd_collect(args) -> int:
     ranges = _ranges(args)
     data = collect(sensor, args.samples, args.seed, ranges, RenderConfig(rings=args.rings),
                    progress=sys.stderr.isatty())
+    data.config["command"] = _command_line(
+        "collect", args, ("sensor", "samples", "seed", "out", "rings", "z_min_mm", "z_range_mm",
+                          "roll_range_deg", "pitch_range_deg"))
     save(data, args.out)
     r = ranges.to_dict()
     print(f"sensor {sensor}: {args.samples} labelled presses + {len(data.free_images)} no-contact "
@@ -100,12 +113,14 @@ def cmd_train(args) -> int:
     data = tactile_data.load(args.data)
     if data.sensor != sensor:
         raise UserError(f"--data: {args.data} holds sensor {data.sensor}'s presses, not {sensor}'s")
-    if not Path(args.out).parent.is_dir():
-        raise UserError(f"--out: folder {Path(args.out).parent} does not exist")
+    for option, path in (("--out", args.out), ("--plot", args.plot)):
+        if path and not Path(path).parent.is_dir():
+            raise UserError(f"{option}: folder {Path(path).parent} does not exist")
     model, history = train(data, config, args.seed, progress=sys.stderr.isatty())
     model.info = {
-        "command": "pinch-drake " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-                   if Path(sys.argv[0]).name == "pinch-drake" else None,
+        "command": _command_line("train", args, ("sensor", "data", "out", "config", "params",
+                                                 "seed", "max_minutes", "max_epochs", "threads",
+                                                 "plot")),
         "seed": args.seed, "config_name": args.config, "net": dc.asdict(config),
         "data": data.config, "data_dir": str(args.data), "threads": args.threads,
         "cpu": _cpu_name(), "train_time_s": history.wall_time_s, "epochs": len(history.val_loss),
@@ -198,6 +213,9 @@ def cmd_tune(args) -> int:
                   progress=sys.stderr.isatty())
     result["wall_time_s"] = time.perf_counter() - started
     result["threads"] = args.threads
+    result["command"] = _command_line("tune", args, ("trials", "minutes_per_trial", "sensor",
+                                                     "data", "samples", "seed", "threads",
+                                                     "json"))
     print(f"tune: {args.trials} trials in {result['wall_time_s'] / 60:.1f} min; best validation "
           f"MSE {result['best_value']:.3e} (trial {result['best_trial']}): "
           + ", ".join(f"{k}={v}" for k, v in result["best_params"].items()))
