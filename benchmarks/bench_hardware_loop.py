@@ -24,7 +24,7 @@ START_LEAD_S = 3.0  # the fake hand starts first; the controller waits for its f
 
 SCRIPT = """
 set -e
-trap 'kill $(jobs -p) 2> /dev/null' EXIT
+trap 'kill $(jobs -p) 2> /dev/null || true' EXIT
 ip link set lo up
 ip route add 224.0.0.0/4 dev lo
 {bin}/pinch-drake fake-hand sim_cube --duration {hand} --real-time-rate {rate} \
