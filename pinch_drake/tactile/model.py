@@ -133,10 +133,17 @@ def shipped_weights(sensor: int) -> Path:
             f"--out models/tactile/sensor{sensor}.pt`") from None
 
 
+def _bundled_dir() -> Path:
+    return shipped_weights(1).parent
+
+
 def load_model(sensor: int, path: str | None = None) -> PoseModel:
-    """The model at ``path``, or the shipped one for the sensor; missing files name the command."""
+    """The model at ``path`` (a file, or a name under models/tactile/), or the shipped one for the
+    sensor; a missing file's error names the command that makes it."""
     if path is None:
         path = shipped_weights(sensor)
+    elif not Path(path).is_file() and (_bundled_dir() / path).is_file():
+        path = _bundled_dir() / path
     elif not Path(path).is_file():
         raise ResourceError(f"tactile weights file not found: {path} (make it with "
                             f"`pinch-drake tactile train --sensor {sensor} --out {path}`)")
