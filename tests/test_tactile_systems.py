@@ -134,3 +134,53 @@ def test_wrong_frame_is_a_clear_error(bad, message):
 def test_missing_weights_name_the_command(tmp_path):
     with pytest.raises(ResourceError, match="pinch-drake tactile train --sensor 2"):
         load_model(2, str(tmp_path / "nothing.pt"))
+
+
+def test_builder_gives_the_contact_frames_contract_in_a_running_diagram():
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from pinch_drake.control import PinchController
+    from pinch_drake.scenario import load_scenario
+    from pinch_drake.simulation import set_initial_conditions
+    from pinch_drake.station.sim import make_sim_station
+    from pinch_drake.tactile.systems import TactileConfig, add_tactile_contact_frames
+
+    scenario = load_scenario("sim_cube")
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_sim_station(scenario))
+    controller = builder.AddNamedSystem("controller", PinchController(scenario.controller))
+    frames = add_tactile_contact_frames(builder, station, TactileConfig(estimator_period=0.05))
+    builder.Connect(station.GetOutputPort("fingers.state_measured"),
+                    controller.GetInputPort("finger_state"))
+    builder.Connect(frames, controller.GetInputPort("contact_frames"))
+    builder.Connect(controller.GetOutputPort("joint_torques"),
+                    station.GetInputPort("fingers.torque_commanded"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
+    simulator.AdvanceTo(0.12)
+    context = simulator.get_context()
+    value = frames.Eval(frames.get_system().GetMyContextFromRoot(context))
+    assert value.shape == (12,)
+    for finger in range(2):
+        t_x, t_y = value[6 * finger:6 * finger + 3], value[6 * finger + 3:6 * finger + 6]
+        assert np.isclose(t_x @ t_y, 0.0, atol=1e-9) and np.isclose(t_x @ t_x, 1.0)
+        assert t_y @ contact_frames.FINGER_Y[finger] > 0.9
+        estimator = diagram.GetSubsystemByName(f"tactile_estimator{finger + 1}")
+        estimator_context = estimator.GetMyContextFromRoot(context)
+        assert estimator.GetOutputPort("contact").Eval(estimator_context)[0] == 1.0  # it touches
+        assert estimator.GetOutputPort("e_ssim").Eval(estimator_context)[0] > 0.2
+
+
+def test_builder_rejects_a_wrong_weights_list():
+    from pydrake.systems.framework import DiagramBuilder
+
+    from pinch_drake.tactile.systems import TactileConfig, add_tactile_contact_frames
+
+    with pytest.raises(ValueError, match="two files"):
+        add_tactile_contact_frames(DiagramBuilder(), None, TactileConfig(weights=["a.pt"]))
+
+
+def test_bundled_weights_load_by_name():
+    assert load_model(2, "sensor2.pt").sensor == 2
