@@ -1,4 +1,4 @@
-"""The shipped networks (models/tactile/sensor<i>.pt) on held-out presses, and the network configs."""
+"""The shipped networks (models/tactile/sensor<i>.pt) on held-out presses; the named configs."""
 
 import json
 

@@ -23,7 +23,7 @@ from pinch_drake.tactile.render import PROCESSED_SIZE
 
 @dc.dataclass(frozen=True)
 class NetConfig:
-    """Architecture and training hyperparameters (the fields of Table tbl:deepcnn and a few more)."""
+    """Architecture and training hyperparameters: Table tbl:deepcnn's fields and a few more."""
 
     conv_layers: int = 5
     filters: int = 16

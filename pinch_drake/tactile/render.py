@@ -1,13 +1,15 @@
 """A simulated TacTip: the camera image of the marker-tipped dome pressed by a flat surface.
 
-The dome is a hemisphere of radius R (the fingertip's, r = 15 mm as in the paper's tactile
-fingertips) whose inside carries white marker pins on concentric rings of 6k markers
+The dome is a hemisphere of radius R: the fingertip's r = 15 mm (the paper's tactile fingertips
+have r = 0.015 m; the original TacTip's 20 mm dome would not fit the tip it replaces), whose
+inside carries white marker pins on concentric rings of 6k markers
 (``rings`` = 6 gives the TacTip's 127 markers, 10 gives 331). A pinhole camera sits on the axis
 below the dome's centre, looking out through the apex.
 
 A surface at depth z with normal n (see pose.py) indents the dome by h = n.p - (R - z) at each
 marker p. The gel spreads that indentation over a width s: w = max(h, 0) smoothed by a quadratic
-blend for |h| < s (w = (h + s)^2 / 4s there), so markers just outside the contact move a little. Each marker then moves by
+blend for |h| < s (w = (h + s)^2 / 4s there), so markers just outside the contact move a little.
+Each marker then moves by
 
     -w n                    pressed along the surface normal (flattened onto a tilted plane)
     + k_dil z g e_out       radial dilation away from the contact axis (incompressible gel)
@@ -15,8 +17,8 @@ blend for |h| < s (w = (h + s)^2 / 4s there), so markers just outside the contac
 
 with g = rho / a inside the contact circle (radius a = sqrt(2 R z - z^2), rho the distance from
 the contact axis) and a / rho outside it: the gel squeezed out of the contact spreads outwards and
-decays with distance like a 2-D source of dilation.
-and is drawn as an anti-aliased dot, blurred, lit by a rim-brightened membrane, with camera noise.
+decays with distance like a 2-D source of dilation. Each marker is then drawn as an anti-aliased
+dot, blurred, on a membrane lit brighter towards the rim, with camera noise.
 
 Each sensor is built differently (the paper's reason for one network per sensor): its id seeds
 the marker jitter, the camera's offset and tilt, and the amount of gel (s, k_dil, k_shear).
@@ -31,6 +33,7 @@ import math
 
 import cv2
 import numpy as np
+from pydrake.math import RotationMatrix
 
 from pinch_drake.tactile.pose import normal_from_pose
 
@@ -48,7 +51,7 @@ class RenderConfig:
     outer_ring_polar_deg: float = 70.0
     marker_radius: float = 0.0006
     camera_below_centre: float = 0.008
-    focal_per_width: float = 0.24  # focal length / image width (about 115 deg across)
+    focal_per_width: float = 0.24  # focal length / image width (about 130 deg across)
     scale: int = 2
     membrane: float = 40.0
     marker: float = 215.0
@@ -109,10 +112,9 @@ class TacTipRenderer:
         self._markers = c.dome_radius * marker_directions(
             c.rings, math.radians(c.outer_ring_polar_deg), fab.marker_jitter)
         rx, ry = fab.camera_tilt
-        # Camera axes (rows) in the sensor frame: a small tilt of (x, y, z) = S's axes.
-        Rx = np.array([[1, 0, 0], [0, math.cos(rx), -math.sin(rx)], [0, math.sin(rx), math.cos(rx)]])
-        Ry = np.array([[math.cos(ry), 0, math.sin(ry)], [0, 1, 0], [-math.sin(ry), 0, math.cos(ry)]])
-        self._R_CS = (Rx @ Ry).T
+        # The camera frame C is S tilted slightly; R_CS maps sensor-frame vectors into C.
+        R_SC = RotationMatrix.MakeXRotation(rx) @ RotationMatrix.MakeYRotation(ry)
+        self._R_CS = R_SC.inverse().matrix()
         self._p_SC = np.array([0.0, 0.0, -c.camera_below_centre]) + fab.camera_offset
         width, height = c.size
         self._focal = c.focal_per_width * width
