@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import argparse
 import copy
-import json
 import time
 
+from pinch_drake.output import write_json
 from pinch_drake.scenario import load_scenario
 from pinch_drake.simulation import simulate
 
@@ -54,9 +54,7 @@ def main() -> None:
         figures[f"{name}_rtf_cpu"] = run["rtf_cpu"]
         print(f"{name:22s} real-time factor {run['rtf']:.2f} (CPU time: {run['rtf_cpu']:.2f})")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(figures, f, indent=2)
-            f.write("\n")
+        write_json(args.json, figures)
 
 
 if __name__ == "__main__":
