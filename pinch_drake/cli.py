@@ -36,6 +36,7 @@ def _summary(m: dict) -> str:
 def cmd_simulate(args) -> int:
     from pinch_drake.analysis.equilibrium import equilibrium_series
     from pinch_drake.analysis.metrics import compute_metrics
+    from pinch_drake.hand import scenario_hand
     from pinch_drake.simulation import SimulationError, simulate
 
     scenario = load_scenario(args.scenario)
@@ -64,7 +65,7 @@ def cmd_simulate(args) -> int:
     if args.plot:
         from pinch_drake.analysis.plots import plot_time_responses
 
-        eq = equilibrium_series(log.signals, scenario.controller.f_d)
+        eq = equilibrium_series(log.signals, scenario.controller.f_d, scenario_hand(scenario))
         write_atomically(args.plot, lambda tmp: plot_time_responses(log, eq, tmp))
     if args.html:
         html = meshcat.StaticHtml()

@@ -11,6 +11,7 @@ from pydrake.systems.primitives import LogVectorOutput, ZeroOrderHold
 from pinch_drake.analysis.dissipation import DissipationMeter
 from pinch_drake.control import PinchController
 from pinch_drake.control.frame_error import ContactFrameError
+from pinch_drake.hand import scenario_hand
 from pinch_drake.scenario import Scenario
 from pinch_drake.station import make_station
 
@@ -40,7 +41,7 @@ def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Me
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, station_kind))
     controller = builder.AddNamedSystem(
-        "controller", controller or PinchController(scenario.controller))
+        "controller", controller or PinchController(scenario.controller, scenario_hand(scenario)))
     builder.Connect(station.GetOutputPort("fingers.state_measured"),
                     controller.GetInputPort("finger_state"))
     frames = station.GetOutputPort("contact_truth.contact_frames")

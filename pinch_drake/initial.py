@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import least_squares
 
-from pinch_drake.hand import JOINTS_PER_FINGER, NOMINAL_FINGER_Q, TIP_RADIUS
+from pinch_drake.hand import SIM_HAND, Hand, scenario_hand
 from pinch_drake.scenario import Scenario, ScenarioError
 
 IK_TOLERANCE = 1e-5  # m
@@ -21,15 +21,17 @@ def tip_targets_in_contact(scenario: Scenario, query_object, object_geometry) ->
                       if d.id_G == object_geometry]
         p_WN = query_object.GetPoseInWorld(object_geometry) @ closest.p_GN
         targets.append(touching_target(i, target, p_WN, closest.grad_W,
-                                       scenario.initial.penetration))
+                                       scenario.initial.penetration,
+                                       scenario_hand(scenario).tip_radius))
     return targets
 
 
-def touching_target(i: int, target, surface_point, outward_normal, depth: float) -> np.ndarray:
+def touching_target(i: int, target, surface_point, outward_normal, depth: float,
+                    tip_radius: float = SIM_HAND.tip_radius) -> np.ndarray:
     """The tip centre touching the object at surface_point with the given penetration.
 
     Raises ScenarioError naming ``initial.tip<i+1>`` if that is far from the user's target."""
-    touching = surface_point + (TIP_RADIUS - depth) * outward_normal
+    touching = surface_point + (tip_radius - depth) * outward_normal
     move = np.linalg.norm(touching - np.asarray(target))
     if move > MAX_TARGET_MOVE:
         raise ScenarioError(
@@ -39,27 +41,30 @@ def touching_target(i: int, target, surface_point, outward_normal, depth: float)
     return touching
 
 
-def solve_finger_ik(finger_plant, tip_frames, targets) -> np.ndarray:
+def solve_finger_ik(finger_plant, tip_frames, targets, hand: Hand = SIM_HAND) -> np.ndarray:
     """Joint angles q = [q1; q2] that put the tip centres at the targets (hand frame).
 
-    Each finger's 4 joints reach a 3-D target; the one redundant direction is resolved by staying
-    close to a nominal curled posture. Raises ScenarioError for an unreachable target.
+    Each finger's joints (4 for sim_finger, 3 for smg) reach a 3-D target; any redundant direction
+    is resolved by staying close to the hand's nominal posture. Raises ScenarioError for an
+    unreachable target.
     """
+    n = hand.joints_per_finger
     context = finger_plant.CreateDefaultContext()
     lower = finger_plant.GetPositionLowerLimits()
     upper = finger_plant.GetPositionUpperLimits()
-    q = np.tile(NOMINAL_FINGER_Q, 2)
+    nominal = hand.nominal_q
+    q = nominal.copy()
     for i, (frame, target) in enumerate(zip(tip_frames, targets)):
-        rows = slice(i * JOINTS_PER_FINGER, (i + 1) * JOINTS_PER_FINGER)
+        rows = slice(i * n, (i + 1) * n)
 
         def residual(q_i, rows=rows, frame=frame, target=target):
             q_all = q.copy()
             q_all[rows] = q_i
             finger_plant.SetPositions(context, q_all)
             p = frame.CalcPoseInWorld(context).translation()
-            return np.concatenate([p - target, 1e-3 * (q_i - NOMINAL_FINGER_Q)])
+            return np.concatenate([p - target, 1e-3 * (q_i - nominal[rows])])
 
-        solution = least_squares(residual, NOMINAL_FINGER_Q, bounds=(lower[rows], upper[rows]),
+        solution = least_squares(residual, nominal[rows], bounds=(lower[rows], upper[rows]),
                                  xtol=1e-12, ftol=1e-12, gtol=1e-12)
         # Drop the posture term and polish the position alone from the regularised solution.
         polish = least_squares(lambda q_i: residual(q_i)[:3], solution.x,

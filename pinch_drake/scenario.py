@@ -14,6 +14,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
+from pinch_drake.hand import HandError, scenario_hand
 from pinch_drake.resources import ResourceError, diagram_path, model_path
 
 OBJECT_SHAPES = ("cube", "trapezoid", "sphere", "ellipsoid")
@@ -126,6 +127,10 @@ class Scenario:
     duration: float = 30.0
     gravity: bool = False
     seed: int = 0
+    # The hand (pinch_drake.hand.HANDS) and, for a hand of more than two fingers, which two pinch
+    # (finger 1 first; default the hand's own choice).
+    hand: str = "sim_finger"
+    hand_fingers: typing.Optional[list[str]] = None
 
 
 def load_scenario(path_or_name) -> Scenario:
@@ -153,9 +158,15 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
         if not ok:
             raise ScenarioError(f"{where}: {field}: {message}")
 
+    try:
+        hand = scenario_hand(scenario)
+    except HandError as e:
+        raise ScenarioError(f"{where}: {e}") from None
+    n = hand.joints_per_finger
     c = scenario.controller
     check(_finite_positive(c.f_d), "controller.f_d", f"must be a positive force in N, got {c.f_d}")
-    check(len(c.K_v) == 4, "controller.K_v", f"needs 4 per-joint gains, got {len(c.K_v)}")
+    check(len(c.K_v) == n, "controller.K_v",
+          f"needs {n} per-joint gains for hand {hand.name}, got {len(c.K_v)}")
     check(all(math.isfinite(k) and k >= 0 for k in c.K_v), "controller.K_v",
           f"damping gains must be >= 0, got {c.K_v}")
     check(_finite_positive(c.r), "controller.r", f"must be a positive radius in m, got {c.r}")
@@ -194,7 +205,8 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
           f"damping must be >= 0, got {k.spin_friction}")
     i = scenario.initial
     check(len(i.tip1) == 3 and len(i.tip2) == 3, "initial.tip1/tip2", "need 3 numbers each")
-    check(i.q is None or len(i.q) == 8, "initial.q", "needs 8 joint angles (finger 1 first)")
+    check(i.q is None or len(i.q) == hand.num_joints, "initial.q",
+          f"needs {hand.num_joints} joint angles for hand {hand.name} (finger 1 first)")
     check(math.isfinite(i.penetration) and i.penetration >= 0, "initial.penetration",
           f"must be >= 0 m, got {i.penetration}")
     check(i.tip_jitter >= 0 and i.object_jitter_deg >= 0, "initial.tip_jitter/object_jitter_deg",

@@ -13,7 +13,7 @@ from pydrake.systems.framework import Diagram, EventStatus
 
 from pinch_drake.control import PinchController
 from pinch_drake.diagram import build_closed_loop
-from pinch_drake.hand import FINGER_NAMES, JOINTS_PER_FINGER
+from pinch_drake.hand import scenario_hand
 from pinch_drake.initial import solve_finger_ik, tip_targets_in_contact
 from pinch_drake.scenario import Scenario, perturbed
 from pinch_drake.station.reference import set_reference_initial_state
@@ -43,6 +43,7 @@ def set_initial_conditions(diagram: Diagram, context, scenario: Scenario) -> np.
     plant = station.GetSubsystemByName("plant")
     controller = diagram.GetSubsystemByName("controller")
     plant_context = plant.GetMyMutableContextFromRoot(context)
+    hand = scenario_hand(scenario)
     if scenario.initial.q is not None:
         q = np.asarray(scenario.initial.q, dtype=float)
     else:
@@ -51,11 +52,10 @@ def set_initial_conditions(diagram: Diagram, context, scenario: Scenario) -> np.
         object_body = plant.GetBodyByName("object")
         (object_geometry,) = plant.GetCollisionGeometriesForBody(object_body)
         targets = tip_targets_in_contact(scenario, query, object_geometry)
-        q = solve_finger_ik(controller.plant, controller.tip_frames, targets)
-    for k, name in enumerate(FINGER_NAMES):
-        instance = plant.GetModelInstanceByName(name)
-        plant.SetPositions(plant_context, instance,
-                           q[k * JOINTS_PER_FINGER:(k + 1) * JOINTS_PER_FINGER])
+        q = solve_finger_ik(controller.plant, controller.tip_frames, targets, hand)
+    n = hand.joints_per_finger
+    for k, name in enumerate(hand.pinching):
+        plant.SetPositions(plant_context, plant.GetModelInstanceByName(name), q[k * n:(k + 1) * n])
     return q
 
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from pinch_drake.hand import NUM_JOINTS, make_finger_plant, tip_frames
+from pinch_drake.hand import make_finger_plant, scenario_hand, tip_frames
 from pinch_drake.scenario import Scenario
 from pinch_drake.station.sim import analysis_plant
 
@@ -27,7 +27,8 @@ class DissipationMeter(LeafSystem):
 
     def __init__(self, scenario: Scenario, period: float = 0.0):
         super().__init__()
-        self._plant, instances = make_finger_plant()
+        self._plant, instances = make_finger_plant(scenario_hand(scenario))
+        n = self._n = self._plant.num_positions()
         self._tips = tip_frames(self._plant, instances)
         self._context = self._plant.CreateDefaultContext()
         self._K_s = scenario.contact.spin_friction
@@ -36,8 +37,8 @@ class DissipationMeter(LeafSystem):
         body = station_plant.GetBodyByName("object")
         w0 = station_plant.num_positions() + body.floating_velocities_start_in_v()
         self._w_o = slice(w0, w0 + 3)
-        self._u = self.DeclareVectorInputPort("joint_torques", NUM_JOINTS)
-        self._x = self.DeclareVectorInputPort("finger_state", 2 * NUM_JOINTS)
+        self._u = self.DeclareVectorInputPort("joint_torques", n)
+        self._x = self.DeclareVectorInputPort("finger_state", 2 * n)
         self._c = self.DeclareVectorInputPort("contact_points", 6)
         self._plant_state = self.DeclareVectorInputPort(
             "plant_state", station_plant.num_positions() + station_plant.num_velocities())
@@ -54,7 +55,7 @@ class DissipationMeter(LeafSystem):
     def _rates(self, context) -> list[float]:
         """[u.q', W_spin, W_joint] now."""
         x, c = self._x.Eval(context), self._c.Eval(context)
-        v = x[NUM_JOINTS:]
+        v = x[self._n:]
         line = c[3:] - c[:3]
         line = line / math.sqrt(line @ line)
         w_o = self._plant_state.Eval(context)[self._w_o]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pinch_drake.analysis.equilibrium import equilibrium_series
-from pinch_drake.hand import NUM_JOINTS
+from pinch_drake.hand import scenario_hand
 from pinch_drake import contact_frames
 from pinch_drake.simulation import SimulationLog
 from pinch_drake.station.sim import analysis_plant
@@ -13,11 +13,18 @@ from pinch_drake.station.sim import analysis_plant
 CONTACT_LOSS_TIME = 0.01  # s without force on a tip that counts as a lost contact
 
 
+def _joint_velocities(log: SimulationLog) -> np.ndarray:
+    """[v1; v2] from the logged [q1; q2; v1; v2]."""
+    x = log.signals["finger_state"]
+    return x[x.shape[0] // 2:]
+
+
 def criteria(log: SimulationLog, eq=None) -> dict[str, np.ndarray]:
     """Per criterion of the scenario's ``convergence`` block: does it hold at each sample?"""
     c = log.scenario.convergence
-    eq = eq or equilibrium_series(log.signals, log.scenario.controller.f_d)
-    joint_speed = np.max(np.abs(log.signals["finger_state"][NUM_JOINTS:]), axis=0)
+    eq = eq or equilibrium_series(log.signals, log.scenario.controller.f_d,
+                                  scenario_hand(log.scenario))
+    joint_speed = np.max(np.abs(_joint_velocities(log)), axis=0)
     w, v = log.signals["object_velocity"][:3], log.signals["object_velocity"][3:]
     return {
         "force_error_rel": eq.force_error_rel <= c.force_error_rel,
@@ -52,7 +59,7 @@ def slip_speed(log: SimulationLog, k: int = -1) -> list[float]:
     plant, fingers = analysis_plant(log.scenario)
     context = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(context, log.signals["plant_state"][:, k])
-    bodies = [plant.GetBodyByName("link3", f) for f in fingers]
+    bodies = [plant.GetBodyByName(scenario_hand(log.scenario).tip_body, f) for f in fingers]
     obj = plant.GetBodyByName("object")
     frames = log.signals["contact_frames"][:, k]
     out = []
@@ -76,7 +83,7 @@ def settle_time(t: np.ndarray, met: np.ndarray) -> float | None:
 
 def compute_metrics(log: SimulationLog) -> dict:
     """The JSON figures of issue #2 (names are a contract)."""
-    eq = equilibrium_series(log.signals, log.scenario.controller.f_d)
+    eq = equilibrium_series(log.signals, log.scenario.controller.f_d, scenario_hand(log.scenario))
     each = criteria(log, eq)
     met = np.logical_and.reduce(list(each.values()))
     start = 1  # the first sample precedes the first contact solve
@@ -93,7 +100,7 @@ def compute_metrics(log: SimulationLog) -> dict:
         "parallel_angle_deg": float(eq.parallel_angle_deg[-1]),
         "grasp_force_N": eq.grasp_force[:, -1].tolist(),
         "force_error_rel": float(eq.force_error_rel[-1]),
-        "final_joint_speed_max": float(np.max(np.abs(log.signals["finger_state"][NUM_JOINTS:, -1]))),
+        "final_joint_speed_max": float(np.max(np.abs(_joint_velocities(log)[:, -1]))),
         "final_object_speed": {"linear": float(np.linalg.norm(v)),
                                "angular": float(np.linalg.norm(w))},
         "beta_residual_deg": {"psi": float(eq.beta_residual_psi_deg[-1]),

@@ -9,14 +9,14 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from pinch_drake.hand import NUM_JOINTS, make_finger_plant, tip_frames
+from pinch_drake.hand import SIM_HAND, Hand, make_finger_plant, tip_frames
 from pinch_drake.scenario import ControllerConfig
 
 
 def controller_torques(v, J_tips, p_tips, frames, rolling, f_d, K_v, r):
     """Eq. (control) for both fingers, from tip kinematics.
 
-    v: [v1; v2]; J_tips: the 12x8 stack of the tips' spatial-velocity Jacobians
+    v: [v1; v2]; J_tips: the 12 x n stack of the tips' spatial-velocity Jacobians
     [J_w1; J_v1; J_w2; J_v2]; p_tips: (p_t1, p_t2); frames: the 12-vector [t_x1, t_y1, t_x2, t_y2];
     rolling: the rolling angles [phi1, phi2, psi1, psi2]. Returns u = [u1; u2].
     """
@@ -47,18 +47,26 @@ class PinchController(LeafSystem):
     (forward Euler) from phi1' = t_y1.w_t1, phi2' = -t_y2.w_t2, psi1' = t_x1.w_t1, psi2' = t_x2.w_t2;
     with ``control_period`` 0 they are continuous state, the continuous-time controller of the
     paper's appendix (for the reference station and the passivity analysis).
+
+    ``hand`` gives the kinematics (pinch_drake.hand; ``scenario_hand(scenario)``) and the joint
+    count n per finger, so ``config.K_v`` has n gains and the state ports 4 n entries.
     """
 
-    def __init__(self, config: ControllerConfig):
+    def __init__(self, config: ControllerConfig, hand: Hand = SIM_HAND):
         super().__init__()
-        self.plant, instances = make_finger_plant()
+        if len(config.K_v) != hand.joints_per_finger:
+            raise ValueError(f"controller.K_v needs {hand.joints_per_finger} per-joint gains for "
+                             f"hand {hand.name}, got {len(config.K_v)}")
+        self.hand = hand
+        self.plant, instances = make_finger_plant(hand)
+        n = self._n = hand.num_joints
         self.tip_frames = tip_frames(self.plant, instances)
         self._plant_context = self.plant.CreateDefaultContext()
         self._f_d = config.f_d
         self._r = config.r
         self._K_v = np.tile(np.asarray(config.K_v, dtype=float), 2)
         self._period = config.control_period
-        self._state_port = self.DeclareVectorInputPort("finger_state", 2 * NUM_JOINTS)
+        self._state_port = self.DeclareVectorInputPort("finger_state", 2 * n)
         self._frames_port = self.DeclareVectorInputPort("contact_frames", 12)
         if self._period > 0:
             self._rolling = self.DeclareDiscreteState(4)
@@ -73,7 +81,7 @@ class PinchController(LeafSystem):
             ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_kinematics),
             {self._state_port.ticket()})
         self.DeclareVectorOutputPort(
-            "joint_torques", NUM_JOINTS, self._calc_torques,
+            "joint_torques", n, self._calc_torques,
             prerequisites_of_calc={self._state_port.ticket(), self._frames_port.ticket(),
                                    rolling_ticket})
         self.DeclareVectorOutputPort(
@@ -99,12 +107,12 @@ class PinchController(LeafSystem):
 
     def _rolling_rates(self, context) -> np.ndarray:
         J, _ = self._kinematics.Eval(context)
-        v = self._state_port.Eval(context)[NUM_JOINTS:]
+        v = self._state_port.Eval(context)[self._n:]
         return rolling_rates(v, J, self._frames_port.Eval(context))
 
     def _calc_torques(self, context, output: BasicVector) -> None:
         J, p = self._kinematics.Eval(context)
-        v = self._state_port.Eval(context)[NUM_JOINTS:]
+        v = self._state_port.Eval(context)[self._n:]
         output.SetFromVector(controller_torques(
             v, J, p, self._frames_port.Eval(context), self._rolling_angles(context),
             self._f_d, self._K_v, self._r))

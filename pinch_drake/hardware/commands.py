@@ -103,7 +103,7 @@ def wait_for_status(lcm, channel: str, names, timeout: float) -> bool:
 def cmd_hardware(args) -> int:
     from pydrake.systems.analysis import Simulator
 
-    from pinch_drake.hand import make_finger_plant
+    from pinch_drake.hand import make_finger_plant, scenario_hand
     from pinch_drake.hardware.controller import build_hardware_controller
     from pinch_drake.hardware.realtime import run_real_time
     from pinch_drake.station.hardware import joint_names
@@ -112,7 +112,7 @@ def cmd_hardware(args) -> int:
     diagram = build_hardware_controller(scenario, lcm, config)
     simulator = Simulator(diagram)
     stop = _stop_on_signals()
-    names = joint_names(*make_finger_plant())
+    names = joint_names(*make_finger_plant(scenario_hand(scenario)))
     if not wait_for_status(lcm, config.status_channel, names, FIRST_STATUS_TIMEOUT):
         print(f"pinch-drake: no valid hand status on {config.status_channel} "
               f"({lcm.get_lcm_url()}) within {FIRST_STATUS_TIMEOUT:g} s; nothing was commanded",

@@ -7,6 +7,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from pinch_drake.control import PinchController
+from pinch_drake.hand import scenario_hand
 from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.tactile_frames import TactileContactFrames
 from pinch_drake.scenario import Scenario
@@ -27,10 +28,11 @@ def build_hardware_controller(scenario: Scenario, lcm: DrakeLcm,
                               config: HardwareConfig) -> Diagram:
     """make_station(scenario, "hardware") + TactileContactFrames + PinchController, logged as
     ``log.<name>`` for each entry of CONTROLLER_LOGGED."""
+    hand = scenario_hand(scenario)
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, "hardware", lcm=lcm, config=config))
-    frames = builder.AddNamedSystem("tactile_frames", TactileContactFrames())
-    controller = builder.AddNamedSystem("controller", PinchController(scenario.controller))
+    frames = builder.AddNamedSystem("tactile_frames", TactileContactFrames(hand))
+    controller = builder.AddNamedSystem("controller", PinchController(scenario.controller, hand))
     state = station.GetOutputPort("fingers.state_measured")
     builder.Connect(state, frames.GetInputPort("finger_state"))
     builder.Connect(state, controller.GetInputPort("finger_state"))

@@ -16,7 +16,7 @@ from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubsc
 from pydrake.systems.primitives import LogVectorOutput
 
 from pinch_drake.control import PinchController
-from pinch_drake.hand import make_finger_plant
+from pinch_drake.hand import make_finger_plant, scenario_hand
 from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.lcmtypes import estop_t, hand_command_t, hand_status_t, tactile_pose_t
 from pinch_drake.hardware.protocol import Reason
@@ -63,7 +63,8 @@ def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, "sim"))
     builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    plant, instances = make_finger_plant()
+    hand = scenario_hand(scenario)
+    plant, instances = make_finger_plant(hand)
     limits = joint_limits(plant, instances, config, scenario.controller.r)
     driver = builder.AddNamedSystem("driver", HandDriver(limits, period, config))
     command_sub = builder.AddNamedSystem("command_subscriber", LcmSubscriberSystem.Make(
@@ -90,7 +91,7 @@ def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
     builder.Connect(driver.GetOutputPort("driver"), status.GetInputPort("driver"))
     publish = [(status, config.status_channel, hand_status_t, period)]
 
-    truth = builder.AddNamedSystem("tactile_truth", TactilePoseFromTruth())
+    truth = builder.AddNamedSystem("tactile_truth", TactilePoseFromTruth(hand))
     builder.Connect(state, truth.GetInputPort("finger_state"))
     for name in ("contact_frames", "signed_distance"):
         builder.Connect(station.GetOutputPort(f"contact_truth.{name}"), truth.GetInputPort(name))
@@ -104,7 +105,7 @@ def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
             channel, lcm_type, lcm, publish_period=every))
         builder.Connect(system.get_output_port(), publisher.get_input_port())
 
-    observer = builder.AddNamedSystem("controller", PinchController(scenario.controller))
+    observer = builder.AddNamedSystem("controller", PinchController(scenario.controller, hand))
     builder.Connect(state, observer.GetInputPort("finger_state"))
     builder.Connect(station.GetOutputPort("contact_truth.contact_frames"),
                     observer.GetInputPort("contact_frames"))

@@ -11,22 +11,24 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from pinch_drake import contact_frames
-from pinch_drake.hand import NUM_JOINTS, make_finger_plant, tip_frames
+from pinch_drake.hand import SIM_HAND, Hand, make_finger_plant, tip_frames
 from pinch_drake.tactile.pose import normal_from_pose, pose_from_normal
 
 
 class _TipKinematics(LeafSystem):
-    """A fingers-only plant and the tip frames; ``finger_state`` input [q1; q2; v1; v2]."""
+    """The pinching fingers' plant and tip frames; ``finger_state`` input [q1; q2; v1; v2]."""
 
-    def __init__(self):
+    def __init__(self, hand: Hand = SIM_HAND):
         super().__init__()
-        self._plant, instances = make_finger_plant()
+        self._plant, instances = make_finger_plant(hand)
         self._tips = tip_frames(self._plant, instances)
+        self._finger_y = hand.finger_y
         self._plant_context = self._plant.CreateDefaultContext()
-        self._state = self.DeclareVectorInputPort("finger_state", 2 * NUM_JOINTS)
+        self._n = hand.num_joints
+        self._state = self.DeclareVectorInputPort("finger_state", 2 * self._n)
 
     def _tip_poses(self, context):
-        self._plant.SetPositions(self._plant_context, self._state.Eval(context)[:NUM_JOINTS])
+        self._plant.SetPositions(self._plant_context, self._state.Eval(context)[:self._n])
         return [tip.CalcPoseInWorld(self._plant_context) for tip in self._tips]
 
 
@@ -36,8 +38,8 @@ class TactileContactFrames(_TipKinematics):
     and ``contact`` [flag 1, flag 2]. Without a valid pose, a finger's n_z is taken along the line
     between the tip centres (the antipodal guess) and its flag is 0."""
 
-    def __init__(self):
-        super().__init__()
+    def __init__(self, hand: Hand = SIM_HAND):
+        super().__init__(hand)
         self._poses = [self.DeclareVectorInputPort(f"pose_{i}", 6) for i in (1, 2)]
         self.DeclareVectorOutputPort("contact_frames", 12, self._calc_frames)
         self.DeclareVectorOutputPort("contact", 2, self._calc_contact,
@@ -51,7 +53,7 @@ class TactileContactFrames(_TipKinematics):
         for i, (port, X_HS) in enumerate(zip(self._poses, X)):
             valid, _, _, _, roll, pitch = port.Eval(context)
             n_z = X_HS.rotation() @ normal_from_pose(roll, pitch) if valid else guesses[i]
-            frames += contact_frames.tangents_from_normal(n_z, contact_frames.FINGER_Y[i])
+            frames += contact_frames.tangents_from_normal(n_z, self._finger_y[i])
         output.SetFromVector(np.concatenate(frames))
 
     def _calc_contact(self, context, output: BasicVector) -> None:
@@ -65,8 +67,8 @@ class TactilePoseFromTruth(_TipKinematics):
     ports). Outputs ``pose_1``, ``pose_2`` [contact, e_ssim, z, roll, pitch] (TactilePoseSender);
     z = -signed distance, contact = z > 0; e_ssim is not rendered here and is 0."""
 
-    def __init__(self):
-        super().__init__()
+    def __init__(self, hand: Hand = SIM_HAND):
+        super().__init__(hand)
         self._frames = self.DeclareVectorInputPort("contact_frames", 12)
         self._distance = self.DeclareVectorInputPort("signed_distance", 2)
         for i in (0, 1):

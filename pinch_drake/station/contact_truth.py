@@ -23,12 +23,14 @@ class ContactTruth(LeafSystem):
     centre into the object; ``contact_forces`` [f_1; f_2], the total force each tip applies to the
     object; ``contact_points`` [c_1; c_2], the force-weighted centroid of each tip's contact
     patches (the closest point on the object when a tip is not touching); ``signed_distance``
-    [d_1, d_2].
+    [d_1, d_2]. ``finger_y``: each finger's base y axis in the hand frame (hand.Hand.finger_y),
+    from which t_y is projected.
     """
 
-    def __init__(self, tip_geometries, object_geometry):
+    def __init__(self, tip_geometries, object_geometry, finger_y=contact_frames.FINGER_Y):
         super().__init__()
         self._tips = tuple(tip_geometries)
+        self._finger_y = tuple(finger_y)
         self._object = object_geometry
         self._query = self.DeclareAbstractInputPort(
             "query_object", AbstractValue.Make(QueryObject()))
@@ -98,7 +100,7 @@ class ContactTruth(LeafSystem):
 
     def _calc_frames(self, context, output: BasicVector) -> None:
         (n1, _, _), (n2, _, _) = self._closest.Eval(context)
-        y1, y2 = contact_frames.FINGER_Y
+        y1, y2 = self._finger_y
         output.SetFromVector(contact_frames.pack(*contact_frames.tangents_from_normal(n1, y1),
                                                  *contact_frames.tangents_from_normal(n2, y2)))
 

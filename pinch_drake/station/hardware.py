@@ -7,7 +7,7 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 
-from pinch_drake.hand import finger_joints, make_finger_plant
+from pinch_drake.hand import finger_joints, make_finger_plant, scenario_hand
 from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.lcmtypes import (estop_t, hand_command_t, hand_status_t,
                                            tactile_image_t, tactile_pose_t)
@@ -39,7 +39,7 @@ def make_hardware_station(scenario: Scenario, lcm: DrakeLcm | None = None,
     config = config or HardwareConfig()
     lcm = lcm or DrakeLcm(config.lcm_url)
     period = scenario.controller.control_period
-    plant, instances = make_finger_plant()
+    plant, instances = make_finger_plant(scenario_hand(scenario))
     names = joint_names(plant, instances)
     n = len(names)
     builder = DiagramBuilder()

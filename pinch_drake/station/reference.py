@@ -8,14 +8,14 @@ fingers-only plant (reflected rotor inertia included); the object's M = diag(m I
 SDF inertia, with the gyroscopic term w_o x I_o w_o of a rigid body (zero for the cube and the
 sphere).
 
-Continuous state x = [q (8); v (8); p_o (3); quat_o (4, wxyz); v_o (3); w_o (3)], everything in
-the hand frame H. The generalised velocity is nu = [v; v_o; w_o] (14). Each derivative solves the
-KKT system
+Continuous state x = [q (n); v (n); p_o (3); quat_o (4, wxyz); v_o (3); w_o (3)], everything in
+the hand frame H, n the two pinching fingers' joints (8 for sim_finger, 6 for smg; StateLayout).
+The generalised velocity is nu = [v; v_o; w_o] (n + 6). Each derivative solves the KKT system
 
     [M_s  G^T] [nu' ]   [tau - C v - spin terms          ]
     [G    0  ] [lamb] = [-G' nu - 2 zeta/T G nu - e / T^2 ],
 
-G (6 x 14) stacking rows [n_z; t_x; t_y]^T (v_tip - v_object) at each contact point, i.e. the
+G (6 x (n + 6)) stacking rows [n_z; t_x; t_y]^T (v_tip - v_object) at each contact point, i.e. the
 rows D_i, A_i of eq. (cons), and e the penetration -d of each tip sphere on its normal row
 (Baumgarte stabilisation). G' nu is a forward difference of G nu along the configuration
 velocity. The multipliers are then [f_i, lambda_xi, lambda_yi] of eq. (sys1), and the force tip i
@@ -36,24 +36,55 @@ from pydrake.systems.primitives import MatrixGain, Multiplexer
 
 from pinch_drake import contact_frames
 from pinch_drake.contact_frames import cross
-from pinch_drake.hand import (NUM_JOINTS, TIP_RADIUS, finger_state_selector, make_finger_plant,
-                              tip_frames)
+from pinch_drake.hand import (SIM_HAND, Hand, finger_state_selector, make_finger_plant,
+                              scenario_hand, tip_frames)
 from pinch_drake.initial import solve_finger_ik, touching_target
 from pinch_drake.scenario import Scenario, ScenarioError
 from pinch_drake.station.object_model import ObjectModel, load_object_model
 from pinch_drake.station.sim import analysis_plant, object_pose
 
-NUM_STATES = 2 * NUM_JOINTS + 13
-NUM_VELOCITIES = NUM_JOINTS + 6
 BAUMGARTE_TIME = 0.005  # s: T of the constraint stabilisation
 BAUMGARTE_DAMPING = 1.0  # zeta
 DIFFERENCE_STEP = 1e-6  # s: the step of the forward difference that gives G' nu
 MANIFOLD_TOLERANCE = 1e-6  # m: how far the initial tips may be from the object's surface
 
-# Slices of the continuous state.
-Q, V = slice(0, NUM_JOINTS), slice(NUM_JOINTS, 2 * NUM_JOINTS)
-P_O, QUAT_O = slice(16, 19), slice(19, 23)
-V_O, W_O = slice(23, 26), slice(26, 29)
+
+
+@dc.dataclass(frozen=True)
+class StateLayout:
+    """Slices of the continuous state (see the module docstring)."""
+
+    Q: slice
+    V: slice
+    P_O: slice
+    QUAT_O: slice
+    V_O: slice
+    W_O: slice
+
+    @classmethod
+    def for_joints(cls, n: int) -> "StateLayout":
+        return cls(slice(0, n), slice(n, 2 * n), slice(2 * n, 2 * n + 3),
+                   slice(2 * n + 3, 2 * n + 7), slice(2 * n + 7, 2 * n + 10),
+                   slice(2 * n + 10, 2 * n + 13))
+
+    @property
+    def n(self) -> int:
+        return self.Q.stop
+
+    @property
+    def size(self) -> int:
+        return self.W_O.stop
+
+    @property
+    def num_velocities(self) -> int:
+        return self.n + 6
+
+
+# The default hand's layout (the passivity linearisation is written for it).
+_DEFAULT = StateLayout.for_joints(SIM_HAND.num_joints)
+NUM_STATES, NUM_VELOCITIES = _DEFAULT.size, _DEFAULT.num_velocities
+Q, V, P_O, QUAT_O, V_O, W_O = (_DEFAULT.Q, _DEFAULT.V, _DEFAULT.P_O, _DEFAULT.QUAT_O, _DEFAULT.V_O,
+                               _DEFAULT.W_O)
 
 
 def skew(a: np.ndarray) -> np.ndarray:
@@ -87,13 +118,13 @@ def rotation_exp(w: np.ndarray) -> np.ndarray:
 class Contacts:
     """The contact kinematics at one configuration, finger 1 first, hand frame."""
 
-    J: tuple  # the two 6 x 8 spatial-velocity Jacobians [J_w; J_v] of the tip centres
+    J: tuple  # the two 6 x n spatial-velocity Jacobians [J_w; J_v] of the tip centres
     c: tuple  # closest points on the object
     n_z: tuple  # normals from the tip into the object
     t_x: tuple
     t_y: tuple
     d: np.ndarray  # signed distances of the tip spheres to the object
-    G: np.ndarray  # 6 x 14: per finger the rows D_i (n_z) and A_i (t_x, t_y) of eq. (cons)
+    G: np.ndarray  # 6 x (n + 6): per finger the rows D_i (n_z) and A_i (t_x, t_y) of eq. (cons)
 
 
 class ReferenceDynamics(LeafSystem):
@@ -106,17 +137,19 @@ class ReferenceDynamics(LeafSystem):
     lambda_x2, lambda_y2]; ``object_state`` [p_o (3); quat_o (4, wxyz); w_o (3); v_o (3)].
     """
 
-    def __init__(self, object_model: ObjectModel, spin_friction: float,
-                 tip_radius: float = TIP_RADIUS):
+    def __init__(self, object_model: ObjectModel, spin_friction: float, hand: Hand = SIM_HAND):
         super().__init__()
-        self.plant, instances = make_finger_plant()
+        self.hand = hand
+        self.plant, instances = make_finger_plant(hand)
         self.tip_frames = tip_frames(self.plant, instances)
         self._plant_context = self.plant.CreateDefaultContext()
         self.object = object_model
         self._K_s = spin_friction
-        self._r = tip_radius
-        self._torque = self.DeclareVectorInputPort("fingers.torque_commanded", NUM_JOINTS)
-        self.DeclareContinuousState(NUM_STATES)
+        self._r = hand.tip_radius
+        self.layout = x = StateLayout.for_joints(hand.num_joints)
+        n = x.n
+        self._torque = self.DeclareVectorInputPort("fingers.torque_commanded", n)
+        self.DeclareContinuousState(x.size)
         state = {self.all_state_ticket()}
         new = AbstractValue.Make(()).Clone
         self._contacts = self.DeclareCacheEntry(
@@ -125,9 +158,9 @@ class ReferenceDynamics(LeafSystem):
             "dynamics", ValueProducer(allocate=new, calc=self._calc_dynamics),
             state | {self._torque.ticket()})
         contacts, dynamics = {self._contacts.ticket()}, {self._dynamics.ticket()}
-        self.DeclareVectorOutputPort("fingers.state_measured", 2 * NUM_JOINTS,
+        self.DeclareVectorOutputPort("fingers.state_measured", 2 * n,
                                      self._calc_finger_state, state)
-        self.DeclareVectorOutputPort("fingers.torque_measured", NUM_JOINTS,
+        self.DeclareVectorOutputPort("fingers.torque_measured", n,
                                      self._calc_torque, {self._torque.ticket()})
         self.DeclareVectorOutputPort("contact_frames", 12, self._calc_frames, contacts)
         self.DeclareVectorOutputPort("contact_forces", 6, self._calc_forces, dynamics)
@@ -143,21 +176,22 @@ class ReferenceDynamics(LeafSystem):
         self.plant.SetPositions(self._plant_context, q)
         world = self.plant.world_frame()
         J, c, n_z, t_x, t_y, d = [], [], [], [], [], np.zeros(2)
-        G = np.zeros((6, NUM_VELOCITIES))
+        n = self.layout.n
+        G = np.zeros((6, self.layout.num_velocities))
         for i, frame in enumerate(self.tip_frames):
             J_i = self.plant.CalcJacobianSpatialVelocity(
                 self._plant_context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
             p_i = frame.CalcPoseInWorld(self._plant_context).translation()
             c_i, n_out, dist = self.object.closest(R_o, p_o, p_i)
             n_i = -n_out
-            tx_i, ty_i = contact_frames.tangents_from_normal(n_i, contact_frames.FINGER_Y[i])
+            tx_i, ty_i = contact_frames.tangents_from_normal(n_i, self.hand.finger_y[i])
             E = np.array([n_i, tx_i, ty_i])
             # Velocity of the tip's material point at p_t + r n_z, minus the object's at c_i.
             J_c = J_i[3:] - self._r * skew(n_i) @ J_i[:3]
             rows = slice(3 * i, 3 * i + 3)
-            G[rows, :NUM_JOINTS] = E @ J_c
-            G[rows, NUM_JOINTS:NUM_JOINTS + 3] = -E
-            G[rows, NUM_JOINTS + 3:] = E @ skew(c_i - p_o)
+            G[rows, :n] = E @ J_c
+            G[rows, n:n + 3] = -E
+            G[rows, n + 3:] = E @ skew(c_i - p_o)
             J.append(J_i)
             c.append(c_i)
             n_z.append(n_i)
@@ -167,65 +201,65 @@ class ReferenceDynamics(LeafSystem):
         return Contacts(tuple(J), tuple(c), tuple(n_z), tuple(t_x), tuple(t_y), d, G)
 
     def _calc_contacts(self, context, value) -> None:
-        x = context.get_continuous_state_vector().CopyToVector()
-        value.set_value(self.contacts_at(x[Q], x[P_O], quaternion_to_rotation(x[QUAT_O])))
+        x, L = context.get_continuous_state_vector().CopyToVector(), self.layout
+        value.set_value(self.contacts_at(x[L.Q], x[L.P_O], quaternion_to_rotation(x[L.QUAT_O])))
 
     # Dynamics.
 
     def _calc_dynamics(self, context, value) -> None:
         """(nu', multipliers) from the KKT system of the module docstring."""
-        x = context.get_continuous_state_vector().CopyToVector()
-        q, v, p_o, w_o = x[Q], x[V], x[P_O], x[W_O]
-        R_o = quaternion_to_rotation(x[QUAT_O])
-        nu = np.concatenate([v, x[V_O], w_o])
+        x, L = context.get_continuous_state_vector().CopyToVector(), self.layout
+        n, nv = L.n, L.num_velocities
+        q, v, p_o, w_o = x[L.Q], x[L.V], x[L.P_O], x[L.W_O]
+        R_o = quaternion_to_rotation(x[L.QUAT_O])
+        nu = np.concatenate([v, x[L.V_O], w_o])
         k = self._contacts.Eval(context)
 
         self.plant.SetPositionsAndVelocities(self._plant_context, np.concatenate([q, v]))
-        M_s = np.zeros((NUM_VELOCITIES, NUM_VELOCITIES))
-        M_s[:NUM_JOINTS, :NUM_JOINTS] = self.plant.CalcMassMatrix(self._plant_context)
-        M_s[NUM_JOINTS:NUM_JOINTS + 3, NUM_JOINTS:NUM_JOINTS + 3] = self.object.mass * np.eye(3)
+        M_s = np.zeros((nv, nv))
+        M_s[:n, :n] = self.plant.CalcMassMatrix(self._plant_context)
+        M_s[n:n + 3, n:n + 3] = self.object.mass * np.eye(3)
         I_o = R_o @ self.object.inertia @ R_o.T
-        M_s[NUM_JOINTS + 3:, NUM_JOINTS + 3:] = I_o
-        rhs = np.zeros(NUM_VELOCITIES)
-        rhs[:NUM_JOINTS] = (self._torque.Eval(context)
-                            - self.plant.CalcBiasTerm(self._plant_context))
-        rhs[NUM_JOINTS + 3:] = -cross(w_o, I_o @ w_o)
+        M_s[n + 3:, n + 3:] = I_o
+        rhs = np.zeros(nv)
+        rhs[:n] = self._torque.Eval(context) - self.plant.CalcBiasTerm(self._plant_context)
+        rhs[n + 3:] = -cross(w_o, I_o @ w_o)
         if self._K_s > 0:  # K_s Q_s w_rel_i: on tip i in eq. (sys1), on the object in eq. (sys2)
             line = k.c[1] - k.c[0]
             u = line / math.sqrt(line @ line)
             for J_i in k.J:
                 tau = self._K_s * u * (u @ (J_i[:3] @ v - w_o))
-                rhs[:NUM_JOINTS] -= J_i[:3].T @ tau
-                rhs[NUM_JOINTS + 3:] += tau
+                rhs[:n] -= J_i[:3].T @ tau
+                rhs[n + 3:] += tau
 
         # G' nu by a forward difference along the configuration velocity.
         h = DIFFERENCE_STEP
-        G_ahead = self.contacts_at(q + h * v, p_o + h * x[V_O], rotation_exp(h * w_o) @ R_o).G
+        G_ahead = self.contacts_at(q + h * v, p_o + h * x[L.V_O], rotation_exp(h * w_o) @ R_o).G
         G_dot_nu = (G_ahead - k.G) @ nu / h
         penetration = np.zeros(6)
         penetration[[0, 3]] = -k.d
         T, zeta = BAUMGARTE_TIME, BAUMGARTE_DAMPING
         b = -G_dot_nu - (2 * zeta / T) * (k.G @ nu) - penetration / T**2
 
-        kkt = np.zeros((NUM_VELOCITIES + 6, NUM_VELOCITIES + 6))
-        kkt[:NUM_VELOCITIES, :NUM_VELOCITIES] = M_s
-        kkt[:NUM_VELOCITIES, NUM_VELOCITIES:] = k.G.T
-        kkt[NUM_VELOCITIES:, :NUM_VELOCITIES] = k.G
+        kkt = np.zeros((nv + 6, nv + 6))
+        kkt[:nv, :nv] = M_s
+        kkt[:nv, nv:] = k.G.T
+        kkt[nv:, :nv] = k.G
         solution = np.linalg.solve(kkt, np.concatenate([rhs, b]))
-        value.set_value((solution[:NUM_VELOCITIES], solution[NUM_VELOCITIES:]))
+        value.set_value((solution[:nv], solution[nv:]))
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
-        x = context.get_continuous_state_vector().CopyToVector()
+        x, L = context.get_continuous_state_vector().CopyToVector(), self.layout
         accel, _ = self._dynamics.Eval(context)
-        quat = x[QUAT_O] / math.sqrt(x[QUAT_O] @ x[QUAT_O])
+        quat = x[L.QUAT_O] / math.sqrt(x[L.QUAT_O] @ x[L.QUAT_O])
         derivatives.get_mutable_vector().SetFromVector(np.concatenate([
-            x[V], accel[:NUM_JOINTS], x[V_O], quaternion_rate(quat, x[W_O]),
-            accel[NUM_JOINTS:]]))
+            x[L.V], accel[:L.n], x[L.V_O], quaternion_rate(quat, x[L.W_O]), accel[L.n:]]))
 
     # Outputs.
 
     def _calc_finger_state(self, context, output: BasicVector) -> None:
-        output.SetFromVector(context.get_continuous_state_vector().CopyToVector()[:2 * NUM_JOINTS])
+        x = context.get_continuous_state_vector().CopyToVector()
+        output.SetFromVector(x[:2 * self.layout.n])
 
     def _calc_torque(self, context, output: BasicVector) -> None:
         output.SetFromVector(self._torque.Eval(context))
@@ -252,9 +286,9 @@ class ReferenceDynamics(LeafSystem):
         output.SetFromVector(lam[[0, 3, 1, 2, 4, 5]])
 
     def _calc_object_state(self, context, output: BasicVector) -> None:
-        x = context.get_continuous_state_vector().CopyToVector()
-        quat = x[QUAT_O] / math.sqrt(x[QUAT_O] @ x[QUAT_O])
-        output.SetFromVector(np.concatenate([x[P_O], quat, x[W_O], x[V_O]]))
+        x, L = context.get_continuous_state_vector().CopyToVector(), self.layout
+        quat = x[L.QUAT_O] / math.sqrt(x[L.QUAT_O] @ x[L.QUAT_O])
+        output.SetFromVector(np.concatenate([x[L.P_O], quat, x[L.W_O], x[L.V_O]]))
 
 
 def sim_plant_state_matrix(scenario: Scenario) -> np.ndarray:
@@ -263,11 +297,12 @@ def sim_plant_state_matrix(scenario: Scenario) -> np.ndarray:
     nq = plant.num_positions()
     body = plant.GetBodyByName("object")
     q0, v0 = body.floating_positions_start(), nq + body.floating_velocities_start_in_v()
-    S = np.zeros((nq + plant.num_velocities(), 2 * NUM_JOINTS + 13))
-    S[:, :2 * NUM_JOINTS] = finger_state_selector(plant, fingers).T
+    m = 2 * scenario_hand(scenario).num_joints
+    S = np.zeros((nq + plant.num_velocities(), m + 13))
+    S[:, :m] = finger_state_selector(plant, fingers).T
     # The floating joint's q = [quat (wxyz); p], v = [w; v]; object_state = [p; quat; w; v].
     for rows, start, size in ((q0, 3, 4), (q0 + 4, 0, 3), (v0, 7, 3), (v0 + 3, 10, 3)):
-        S[rows:rows + size, 2 * NUM_JOINTS + start:2 * NUM_JOINTS + start + size] = np.eye(size)
+        S[rows:rows + size, m + start:m + start + size] = np.eye(size)
     return S
 
 
@@ -279,9 +314,10 @@ def make_reference_station(scenario: Scenario) -> Diagram:
     with ``set_reference_initial_state``. The state is continuous: Drake's default integrator
     (RK3, accuracy 1e-4) keeps the tips within 1e-9 m of the surface on the bundled scenarios."""
     builder = DiagramBuilder()
+    hand = scenario_hand(scenario)
     dynamics = builder.AddNamedSystem("reference_dynamics", ReferenceDynamics(
-        load_object_model(scenario.object.shape), scenario.contact.spin_friction))
-    state = builder.AddNamedSystem("plant_state_mux", Multiplexer([2 * NUM_JOINTS, 13]))
+        load_object_model(scenario.object.shape), scenario.contact.spin_friction, hand))
+    state = builder.AddNamedSystem("plant_state_mux", Multiplexer([2 * hand.num_joints, 13]))
     builder.Connect(dynamics.GetOutputPort("fingers.state_measured"), state.get_input_port(0))
     builder.Connect(dynamics.GetOutputPort("object_state"), state.get_input_port(1))
     layout = builder.AddNamedSystem("plant_state", MatrixGain(sim_plant_state_matrix(scenario)))
@@ -306,7 +342,7 @@ def reference_tip_targets(scenario: Scenario, dynamics: ReferenceDynamics) -> li
     targets = []
     for i, target in enumerate((scenario.initial.tip1, scenario.initial.tip2)):
         c, n, _ = dynamics.object.closest(R, p, np.asarray(target, dtype=float))
-        targets.append(touching_target(i, target, c, n, depth=0.0))
+        targets.append(touching_target(i, target, c, n, 0.0, dynamics.hand.tip_radius))
     return targets
 
 
@@ -338,14 +374,15 @@ def set_reference_initial_state(station: Diagram, context, scenario: Scenario) -
         q = np.asarray(scenario.initial.q, dtype=float)
     else:
         targets = reference_tip_targets(scenario, dynamics)
-        q = polish_ik(dynamics, solve_finger_ik(dynamics.plant, dynamics.tip_frames, targets),
-                      targets)
+        q = polish_ik(dynamics, solve_finger_ik(dynamics.plant, dynamics.tip_frames, targets,
+                                                dynamics.hand), targets)
     X_HB = object_pose(scenario)
-    x = np.zeros(NUM_STATES)
-    x[Q] = q
-    x[P_O] = X_HB.translation()
-    x[QUAT_O] = X_HB.rotation().ToQuaternion().wxyz()
-    gap = dynamics.contacts_at(q, x[P_O], X_HB.rotation().matrix()).d
+    L = dynamics.layout
+    x = np.zeros(L.size)
+    x[L.Q] = q
+    x[L.P_O] = X_HB.translation()
+    x[L.QUAT_O] = X_HB.rotation().ToQuaternion().wxyz()
+    gap = dynamics.contacts_at(q, x[L.P_O], X_HB.rotation().matrix()).d
     if np.abs(gap).max() > MANIFOLD_TOLERANCE:
         raise ScenarioError(
             f"initial grasp: the tips are {np.round(1e3 * gap, 4).tolist()} mm from the object's "
@@ -359,5 +396,6 @@ def station_state_from_plant_state(scenario: Scenario, plant_state: np.ndarray) 
     """The reference station's continuous state from its ``plant_state`` output (inverts the
     layout of ``sim_plant_state_matrix``)."""
     fingers_and_object = sim_plant_state_matrix(scenario).T @ plant_state
-    finger, obj = fingers_and_object[:2 * NUM_JOINTS], fingers_and_object[2 * NUM_JOINTS:]
+    m = 2 * scenario_hand(scenario).num_joints
+    finger, obj = fingers_and_object[:m], fingers_and_object[m:]
     return np.concatenate([finger, obj[0:3], obj[3:7], obj[10:13], obj[7:10]])

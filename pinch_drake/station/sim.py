@@ -11,7 +11,8 @@ from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, ZeroOrderHold
 
-from pinch_drake.hand import (add_fingers, finger_actuation_selector, finger_state_selector)
+from pinch_drake.hand import (add_fingers, finger_actuation_selector, finger_state_selector,
+                              scenario_hand)
 from pinch_drake.scenario import ContactConfig, Scenario, ScenarioError, object_model_file
 from pinch_drake.station.object_model import load_object_model
 from pinch_drake.station.contact_truth import ContactTruth
@@ -61,16 +62,21 @@ def _check_spin_friction_is_stable(scenario: Scenario, object_body) -> None:
 
 
 def add_hand_and_object(builder: DiagramBuilder, scenario: Scenario):
-    """Adds the plant with both fingers (soft tips) and the rigid object; returns handles."""
+    """Adds the plant with the scenario's hand (soft tips; spare fingers welded) and the rigid
+    object; returns handles, ``fingers`` being the two pinching fingers' instances."""
     plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     plant.set_name("plant")
-    fingers = add_fingers(plant)
+    hand = scenario_hand(scenario)
+    fingers = add_fingers(plant, hand)
     shape = scenario.object.shape
     (obj,) = Parser(plant).AddModels(str(object_model_file(shape)))
     plant.mutable_gravity_field().set_gravity_vector(GRAVITY if scenario.gravity else np.zeros(3))
     tip_props = _contact_properties(scenario.contact, compliant=True)
-    tips = [_set_collision_properties(plant, scene_graph, plant.GetBodyByName("link3", f),
+    tips = [_set_collision_properties(plant, scene_graph, plant.GetBodyByName(hand.tip_body, f),
                                       tip_props)[0] for f in fingers]
+    for name in set(hand.fingers) - set(hand.pinching):  # spare tips: soft too, if ever touched
+        _set_collision_properties(plant, scene_graph, plant.GetBodyByName(
+            hand.tip_body, plant.GetModelInstanceByName(name)), tip_props)
     object_body = plant.GetBodyByName("object", obj)
     (object_geometry,) = _set_collision_properties(
         plant, scene_graph, object_body, _contact_properties(scenario.contact, compliant=False))
@@ -112,14 +118,16 @@ def make_sim_station(scenario: Scenario) -> Diagram:
     builder.Connect(plant.get_net_actuation_output_port(), torque_out.get_input_port())
     builder.ExportOutput(torque_out.get_output_port(), "fingers.torque_measured")
 
-    truth = builder.AddNamedSystem("contact_truth", ContactTruth(tips, object_geometry))
+    hand = scenario_hand(scenario)
+    truth = builder.AddNamedSystem("contact_truth", ContactTruth(tips, object_geometry,
+                                                                 hand.finger_y))
     builder.Connect(scene_graph.get_query_output_port(), truth.GetInputPort("query_object"))
     builder.Connect(plant.get_contact_results_output_port(), truth.GetInputPort("contact_results"))
     if scenario.contact.spin_friction > 0:
         # Applied explicitly and held for SPIN_FRICTION_PERIOD, so the Python system runs at 1 kHz
         # however small the plant step.
         spin = builder.AddNamedSystem("spin_friction", SpinFriction(
-            plant, [plant.GetBodyByName("link3", f) for f in fingers],
+            plant, [plant.GetBodyByName(hand.tip_body, f) for f in fingers],
             plant.GetBodyByName("object"), scenario.contact.spin_friction))
         builder.Connect(plant.get_body_spatial_velocities_output_port(),
                         spin.GetInputPort("body_spatial_velocities"))
