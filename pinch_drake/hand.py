@@ -67,7 +67,8 @@ class Hand:
 
     @property
     def finger_y(self) -> tuple[np.ndarray, np.ndarray]:
-        """Each pinching finger's base y axis in the hand frame (contact_frames.tangents_from_normal)."""
+        """Each pinching finger's base y axis in the hand frame, the reference of its t_y
+        (contact_frames.tangents_from_normal)."""
         # Rounded like nominal_q: finger 2 of sim_finger has exactly -H_y.
         return tuple(np.round(self.mount(f).rotation().col(1), 12) + 0.0 for f in self.pinching)
 
@@ -94,8 +95,8 @@ SMG_PALM_RADIUS = 0.045  # m, an estimate: finger base axes from the palm centre
 
 def _smg_mount(angle: float) -> RigidTransform:
     """A finger base on the palm circle at ``angle`` about z, its x axis towards the centre."""
-    return RigidTransform(RotationMatrix.MakeZRotation(angle + math.pi),
-                          [SMG_PALM_RADIUS * math.cos(angle), SMG_PALM_RADIUS * math.sin(angle), 0.0])
+    p = SMG_PALM_RADIUS * np.array([math.cos(angle), math.sin(angle), 0.0])
+    return RigidTransform(RotationMatrix.MakeZRotation(angle + math.pi), p)
 
 
 SIM_HAND = Hand(
