@@ -29,8 +29,17 @@ def _summary(m: dict) -> str:
         f"  beta residuals         psi {m['beta_residual_deg']['psi']:.3f} deg, "
         f"phi {m['beta_residual_deg']['phi']:.3f} deg",
         f"  slip at the contacts   {m['slip_speed_m_s'][0]:.1e} m/s, {m['slip_speed_m_s'][1]:.1e} m/s",
-    ] + ([f"  not met                {', '.join(m['failed_criteria'])}"]
-         if m["failed_criteria"] else []))
+    ] + _frame_error_lines(m["measured_frame_error_deg"]) + (
+        [f"  not met                {', '.join(m['failed_criteria'])}"]
+        if m["failed_criteria"] else []))
+
+
+def _frame_error_lines(errors) -> list[str]:
+    if errors is None:
+        return []
+    return [f"  measured frames off    {errors[0]['final']:.2f} deg, {errors[1]['final']:.2f} deg "
+            f"at the end (max {errors[0]['max']:.2f}, {errors[1]['max']:.2f}; mean "
+            f"{errors[0]['mean']:.2f}, {errors[1]['mean']:.2f})"]
 
 
 def cmd_simulate(args) -> int:

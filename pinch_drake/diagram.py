@@ -31,11 +31,13 @@ LOGGED = {
 def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Meshcat | None = None,
                       log_period: float = 0.002, controller: PinchController | None = None,
                       meter: bool = False) -> Diagram:
-    """Station + PinchController fed with the station's ground-truth contact frames.
+    """Station + PinchController fed with contact frames (ground truth or tactile).
 
     Every signal in LOGGED is recorded by a VectorLogSink named ``log.<name>``; with
     ``controller.frame_error_deg`` set, the frames pass through ContactFrameError and are logged as
-    ``log.measured_frames``; with ``meter``, a DissipationMeter is logged as ``log.energy``.
+    ``log.measured_frames``; with ``contact_frames: tactile`` the controller's frames come from
+    the tactile estimators and are logged as ``log.measured_frames`` too; with ``meter``, a
+    DissipationMeter is logged as ``log.energy``.
     ``controller`` replaces the scenario's PinchController (tests use it to break eq. control).
     """
     builder = DiagramBuilder()
@@ -47,6 +49,12 @@ def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Me
     frames = station.GetOutputPort("contact_truth.contact_frames")
     logged = dict(LOGGED)
     systems = {"station": station, "controller": controller}
+    if scenario.contact_frames == "tactile":
+        from pinch_drake.tactile.systems import add_tactile_contact_frames
+
+        frames = add_tactile_contact_frames(builder, station, scenario.tactile)
+        systems["tactile"] = frames.get_system()
+        logged["measured_frames"] = ("tactile", frames.get_name())
     if any(scenario.controller.frame_error_deg):
         error = builder.AddNamedSystem(
             "frame_error", ContactFrameError(scenario.controller.frame_error_deg))

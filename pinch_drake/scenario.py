@@ -15,9 +15,11 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from pinch_drake.hand import HandError, scenario_hand
+from pinch_drake.tactile.config import TactileConfig
 from pinch_drake.resources import ResourceError, diagram_path, model_path
 
 OBJECT_SHAPES = ("cube", "trapezoid", "sphere", "ellipsoid")
+CONTACT_FRAME_SOURCES = ("truth", "tactile")
 STATION_CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar")
 
 
@@ -131,6 +133,10 @@ class Scenario:
     # (finger 1 first; default the hand's own choice).
     hand: str = "sim_finger"
     hand_fingers: typing.Optional[list[str]] = None
+    # Where the controller's contact frames come from: the station's ground truth, or simulated
+    # TacTip images through the pose networks (section "dnn"), configured by ``tactile``.
+    contact_frames: str = "truth"
+    tactile: TactileConfig = dc.field(default_factory=TactileConfig)
 
 
 def load_scenario(path_or_name) -> Scenario:
@@ -145,6 +151,8 @@ def load_scenario(path_or_name) -> Scenario:
         scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=Scenario())
     except RuntimeError as e:
         raise ScenarioError(f"{path}: {_first_line(e)}") from None
+    except (AssertionError, TypeError, ValueError) as e:  # Drake's YAML reader on a wrong shape
+        raise ScenarioError(f"{path}: a value has the wrong type or shape ({e})") from None
     if scenario.object.shape.endswith(".sdf"):
         scenario.object.shape = str((path.parent / scenario.object.shape).resolve())
     validate(scenario, where=str(path))
@@ -212,6 +220,13 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
     check(i.tip_jitter >= 0 and i.object_jitter_deg >= 0, "initial.tip_jitter/object_jitter_deg",
           "must be >= 0")
     check(_finite_positive(scenario.duration), "duration", "must be > 0 s")
+    check(scenario.contact_frames in CONTACT_FRAME_SOURCES, "contact_frames",
+          f"'{scenario.contact_frames}' (choose from {', '.join(CONTACT_FRAME_SOURCES)})")
+    t = scenario.tactile
+    check(_finite_positive(t.camera_period) and _finite_positive(t.estimator_period),
+          "tactile.camera_period/estimator_period", "must be > 0 s")
+    check(len(t.weights) in (0, 2), "tactile.weights",
+          f"needs two files (finger 1, finger 2) or none, got {t.weights}")
 
 
 def perturbed(scenario: Scenario) -> Scenario:

@@ -73,6 +73,31 @@ def slip_speed(log: SimulationLog, k: int = -1) -> list[float]:
     return out
 
 
+def frame_errors_deg(log: SimulationLog) -> list[dict] | None:
+    """Per finger, how far the frames the controller got (``measured_frames``) were from the true
+    ones: the angle of the rotation between the two (t_x, t_y, n_z) frames, over the samples
+    from the tactile estimators' first estimate on (max, mean, final). None when the controller
+    had the true frames."""
+    if "measured_frames" not in log.signals:
+        return None
+    measured, true = log.signals["measured_frames"], log.signals["contact_frames"]
+    first = log.scenario.tactile.estimator_period if log.scenario.contact_frames == "tactile" else 0
+    estimated = np.flatnonzero(log.t >= first)
+    out = []
+    for i in range(2):
+        angles = []
+        for k in estimated:
+            frames = [np.column_stack([f[6 * i:6 * i + 3, k], f[6 * i + 3:6 * i + 6, k],
+                                       contact_frames.normal(f[6 * i:6 * i + 3, k],
+                                                             f[6 * i + 3:6 * i + 6, k])])
+                      for f in (measured, true)]
+            cos = (np.trace(frames[0].T @ frames[1]) - 1.0) / 2.0
+            angles.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+        out.append({"max": float(np.max(angles)), "mean": float(np.mean(angles)),
+                    "final": float(angles[-1])})
+    return out
+
+
 def settle_time(t: np.ndarray, met: np.ndarray) -> float | None:
     """The first time after which the criteria hold until the end of the run."""
     if not met[-1]:
@@ -108,4 +133,5 @@ def compute_metrics(log: SimulationLog) -> dict:
         "contact_lost_at_s": contact_lost_at(log),
         "slip_speed_m_s": slip_speed(log),
         "failed_criteria": [name for name, ok in each.items() if not ok[-1]],
+        "measured_frame_error_deg": frame_errors_deg(log),
     }

@@ -62,7 +62,7 @@ def plot_passivity(result, path: str) -> None:
     axes[2].plot(e.t, e.residual, label="e = V - V(0) + $\\int W$")
     if sim:
         axes[2].plot(e.t, e.residual + e.contact_elastic - e.contact_elastic[0], "--",
-                     label="e + $E_c$ - $E_c(0)$ = -(contact losses)")
+                     label="e + $E_c$ - $E_c(0)$: contact losses (-) and solver error")
     axes[2].set_ylabel("energy residual [J]")
     axes[3].semilogy(e.t[1:], eq.parallel_angle_deg[1:], label="angle t1t2 / c1c2 [deg]")
     axes[3].semilogy(e.t[1:], 100 * eq.force_error_rel[1:], label="force error [%]")

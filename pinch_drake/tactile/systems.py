@@ -8,9 +8,7 @@ so the same estimator reads simulated and real camera frames.
 
 from __future__ import annotations
 
-import dataclasses as dc
 import math
-import typing
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -19,29 +17,12 @@ from pydrake.systems.primitives import Multiplexer
 
 from pinch_drake import contact_frames
 from pinch_drake.hand import NUM_JOINTS, TIP_RADIUS, make_finger_plant, tip_frames
+from pinch_drake.tactile.config import TactileConfig
 from pinch_drake.tactile.contact import e_ssim
 from pinch_drake.tactile.model import PoseModel, load_model
 from pinch_drake.tactile.pose import normal_from_pose, pose_from_normal
 from pinch_drake.tactile.process import check_frame, process_frame
 from pinch_drake.tactile.render import NO_CONTACT, RenderConfig, TacTipRenderer
-
-
-@dc.dataclass
-class TactileConfig:
-    """Both fingertips' sensors and estimators (YAML-loadable with yaml_load_typed).
-
-    ``gel_modulus`` [Pa] is the TacTip gel's effective Hertz modulus E*: the sensor's indentation
-    at a normal force F is z = (3 F / (4 E* sqrt(R)))^(2/3), about 2 mm at the paper's f_d = 4 N.
-    The plant's tip is stiffer (its penetration is ~0.2 mm), so the rendered depth comes from
-    the compliant contact's force and the gel's own softness, not from the collision geometry.
-    """
-
-    camera_period: float = 1.0 / 30.0
-    estimator_period: float = 0.1
-    gel_modulus: float = 2.5e5
-    weights: typing.List[str] = dc.field(default_factory=list)  # [] -> models/tactile/sensor<i>.pt
-    range_margin: float = 0.1  # poses this far (x the range width) outside it are rejected
-    seed: int = 0
 
 
 def hertz_depth(normal_force: float, modulus: float, radius: float = TIP_RADIUS) -> float:
