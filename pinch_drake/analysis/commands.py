@@ -62,6 +62,7 @@ def cmd_verify_passivity(args) -> int:
 def _equilibrium_shift(baseline, perturbed) -> dict:
     """How far the error moved the equilibrium: object pose and tip centres at the runs' ends."""
     from pinch_drake.analysis.equilibrium import tip_positions
+    from pinch_drake.hand import scenario_hand
     from pinch_drake.station.sim import analysis_plant
 
     poses = []
@@ -70,8 +71,8 @@ def _equilibrium_shift(baseline, perturbed) -> dict:
         context = plant.CreateDefaultContext()
         plant.SetPositionsAndVelocities(context, log.signals["plant_state"][:, -1])
         poses.append(plant.GetBodyByName("object").EvalPoseInWorld(context))
-    tips = [tip_positions(log.signals["finger_state"][:, -1:])[:, 0] for log in (baseline,
-                                                                                 perturbed)]
+    tips = [tip_positions(log.signals["finger_state"][:, -1:], scenario_hand(log.scenario))[:, 0]
+            for log in (baseline, perturbed)]
     turn = poses[0].rotation().InvertAndCompose(poses[1].rotation()).ToAngleAxis().angle()
     return {"object_position_mm": 1e3 * float(np.linalg.norm(
                 poses[1].translation() - poses[0].translation())),

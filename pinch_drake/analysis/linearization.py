@@ -25,7 +25,7 @@ from scipy.linalg import null_space
 
 from pinch_drake.control import PinchController
 from pinch_drake.diagram import build_closed_loop
-from pinch_drake.hand import NUM_JOINTS
+from pinch_drake.hand import NUM_JOINTS, scenario_hand
 from pinch_drake.scenario import Scenario
 from pinch_drake.station.reference import (P_O, Q, QUAT_O, V, V_O, W_O, NUM_STATES,
                                            quaternion_to_rotation, rotation_exp)
@@ -53,7 +53,8 @@ class ClosedLoopField:
         continuous = copy.deepcopy(scenario)
         continuous.controller.control_period = 0.0
         diagram = build_closed_loop(continuous, "reference",
-                                    controller=make_controller(continuous.controller))
+                                    controller=make_controller(continuous.controller,
+                                                               scenario_hand(continuous)))
         self._context = diagram.CreateDefaultContext()
         self.dynamics = diagram.GetSubsystemByName("station").GetSubsystemByName(
             "reference_dynamics")

@@ -21,8 +21,8 @@ from pinch_drake.analysis.equilibrium import EquilibriumSeries, equilibrium_seri
 from pinch_drake.analysis.storage import (contact_elastic_energy, contact_energy_bound,
                                           storage_function)
 from pinch_drake.control import PinchController
-from pinch_drake.hand import NUM_JOINTS
-from pinch_drake.scenario import ControllerConfig, Scenario
+from pinch_drake.hand import Hand, scenario_hand
+from pinch_drake.scenario import ControllerConfig, Scenario, ScenarioError
 from pinch_drake.simulation import SimulationLog, simulate
 from pinch_drake.station.reference import station_state_from_plant_state
 
@@ -94,7 +94,7 @@ def check_passivity(log: SimulationLog, linearization=None) -> PassivityResult:
     """
     scenario, kind = log.scenario, log.station_kind
     energy = energy_series(log)
-    eq = equilibrium_series(log.signals, scenario.controller.f_d)
+    eq = equilibrium_series(log.signals, scenario.controller.f_d, scenario_hand(scenario))
     V0 = float(energy.V[0])
     dVdt = np.diff(energy.V) / np.diff(energy.t)
     stored = energy.V + energy.contact_elastic  # what the balance conserves but for W and D_c
@@ -115,7 +115,8 @@ def check_passivity(log: SimulationLog, linearization=None) -> PassivityResult:
         "zero_eigs": None if linearization is None else linearization.zero_eigs,
         "equilibrium_manifold_dim": None if linearization is None else linearization.manifold_dim,
         "equilibrium": figures,
-        "final_joint_speed_max": float(np.abs(log.signals["finger_state"][NUM_JOINTS:, -1]).max()),
+        "final_joint_speed_max": float(np.abs(
+            log.signals["finger_state"][log.signals["finger_state"].shape[0] // 2:, -1]).max()),
         "linearization_residual": (None if linearization is None
                                    else linearization.equilibrium_residual),
         "wall_time_s": log.wall_time_s,
@@ -174,19 +175,24 @@ def check_passivity(log: SimulationLog, linearization=None) -> PassivityResult:
 
 def verify_passivity(scenario: Scenario, station_kind: str = "reference",
                      duration: float | None = None, progress: bool | None = None,
-                     make_controller: Callable[[ControllerConfig], PinchController] = PinchController
-                     ) -> PassivityResult:
+                     make_controller: Callable[[ControllerConfig, Hand], PinchController] = (
+                         PinchController)) -> PassivityResult:
     """Runs the scenario with a DissipationMeter and checks it (``check_passivity``).
 
     On the reference station the controller is the continuous-time one of the appendix
     (``control_period`` 0) and the closed loop is linearised at the run's final state.
-    ``make_controller`` builds the controller from its config (tests pass a broken one).
+    ``make_controller`` builds the controller from its config and hand (tests pass a broken one).
     """
+    if station_kind == "reference" and scenario.hand != "sim_finger":
+        raise ScenarioError(f"hand: verify-passivity on the reference station (its "
+                            f"linearisation) supports the sim_finger hand only, not "
+                            f"{scenario.hand}; use --station sim")
     if station_kind == "reference":
         scenario = copy.deepcopy(scenario)
         scenario.controller.control_period = 0.0
     log = simulate(scenario, duration, progress=progress, station_kind=station_kind,
-                   controller=make_controller(scenario.controller), meter=True)
+                   controller=make_controller(scenario.controller, scenario_hand(scenario)),
+                   meter=True)
     linearization = None
     if station_kind == "reference":
         from pinch_drake.analysis.linearization import linearize_at_equilibrium

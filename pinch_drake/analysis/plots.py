@@ -9,7 +9,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pinch_drake.analysis.equilibrium import EquilibriumSeries  # noqa: E402
-from pinch_drake.hand import NUM_JOINTS  # noqa: E402
 from pinch_drake.simulation import SimulationLog  # noqa: E402
 
 
@@ -17,10 +16,13 @@ def plot_time_responses(log: SimulationLog, eq: EquilibriumSeries, path: str) ->
     """Fig. qdot: finger joint velocities, object velocities and grasp force against f_d."""
     t = log.t
     fig, axes = plt.subplots(4, 1, figsize=(7, 9), sharex=True)
-    v = log.signals["finger_state"][NUM_JOINTS:]
-    for k in range(NUM_JOINTS):
-        axes[0].plot(t, v[k], lw=1, label=f"$\\dot q_{{{k // 4 + 1}{k % 4 + 1}}}$",
-                     ls="-" if k < 4 else "--")
+    joints = log.signals["finger_state"].shape[0] // 2  # [q1; q2; v1; v2], any hand
+    per_finger = joints // 2
+    v = log.signals["finger_state"][joints:]
+    for k in range(joints):
+        axes[0].plot(t, v[k], lw=1,
+                     label=f"$\\dot q_{{{k // per_finger + 1}{k % per_finger + 1}}}$",
+                     ls="-" if k < per_finger else "--")
     axes[0].set_ylabel("joint velocity [rad/s]")
     axes[0].legend(ncol=4, fontsize=7)
     w, p_dot = log.signals["object_velocity"][:3], log.signals["object_velocity"][3:]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 from pinch_drake.analysis.equilibrium import tip_positions
-from pinch_drake.hand import NUM_JOINTS
+from pinch_drake.hand import scenario_hand
 from pinch_drake.simulation import SimulationLog
 from pinch_drake.station.sim import RIGID_POINT_STIFFNESS, analysis_plant
 
@@ -35,7 +35,7 @@ def kinetic_energy(log: SimulationLog) -> np.ndarray:
 def storage_function(log: SimulationLog) -> np.ndarray:
     """V(t) of the appendix along the logged run."""
     c = log.scenario.controller
-    p_t = tip_positions(log.signals["finger_state"])
+    p_t = tip_positions(log.signals["finger_state"], scenario_hand(log.scenario))
     phi1, phi2, psi1, psi2 = log.signals["rolling_angles"]
     phi, psi = phi2 - phi1, psi1 - psi2
     potential = (c.f_d * np.linalg.norm(p_t[3:] - p_t[:3], axis=0)
@@ -46,7 +46,7 @@ def storage_function(log: SimulationLog) -> np.ndarray:
 def joint_dissipation(log: SimulationLog) -> np.ndarray:
     """W_joint(t) = sum_j k_vj q_j'^2 [W]."""
     K_v = np.tile(np.asarray(log.scenario.controller.K_v), 2)
-    v = log.signals["finger_state"][NUM_JOINTS:]
+    v = log.signals["finger_state"][K_v.size:]
     return K_v @ v**2
 
 
