@@ -35,6 +35,9 @@ ZERO_TOLERANCE = 1e-4  # 1/s: |eigenvalue| below this counts as zero
 RANK_TOLERANCE = 1e-6  # relative singular value below which d nu'/dc loses rank
 NUM_CONFIG = NUM_JOINTS + 6 + 4
 NUM_NU = NUM_JOINTS + 6
+# Slices of the chart's z = [q; p_o; theta_o; rolling angles; v; v_o; w_o].
+Z_Q, Z_P, Z_THETA = slice(0, 8), slice(8, 11), slice(11, 14)
+Z_ROLL, Z_V, Z_VO, Z_WO = slice(14, 18), slice(18, 26), slice(26, 29), slice(29, 32)
 
 
 @dc.dataclass
@@ -71,18 +74,18 @@ class ClosedLoopField:
 
     def rebase(self, z: np.ndarray) -> np.ndarray:
         """Moves the chart's base to z; returns the same point in the new chart."""
-        self.base = rotation_exp(z[11:14]) @ self.base
+        self.base = rotation_exp(z[Z_THETA]) @ self.base
         z = z.copy()
-        z[11:14] = 0.0
+        z[Z_THETA] = 0.0
         return z
 
     def _set(self, z: np.ndarray) -> None:
         x = np.zeros(NUM_STATES)
-        x[Q], x[P_O] = z[:NUM_JOINTS], z[8:11]
-        x[QUAT_O] = RotationMatrix(rotation_exp(z[11:14]) @ self.base).ToQuaternion().wxyz()
-        x[V], x[V_O], x[W_O] = z[18:26], z[26:29], z[29:32]
+        x[Q], x[P_O] = z[Z_Q], z[Z_P]
+        x[QUAT_O] = RotationMatrix(rotation_exp(z[Z_THETA]) @ self.base).ToQuaternion().wxyz()
+        x[V], x[V_O], x[W_O] = z[Z_V], z[Z_VO], z[Z_WO]
         self._dynamics_context.SetContinuousState(x)
-        self._controller_context.SetContinuousState(z[14:18])
+        self._controller_context.SetContinuousState(z[Z_ROLL])
 
     def __call__(self, z: np.ndarray) -> np.ndarray:
         self._set(z)
@@ -90,12 +93,12 @@ class ClosedLoopField:
         rolling_rates = self._controller.EvalTimeDerivatives(
             self._controller_context).CopyToVector()
         # theta_o' = w_o to first order about the base, which is all the linearisation needs.
-        return np.concatenate([z[18:26], z[26:29], z[29:32], rolling_rates, xdot[V],
+        return np.concatenate([z[Z_V], z[Z_VO], z[Z_WO], rolling_rates, xdot[V],
                                xdot[V_O], xdot[W_O]])
 
     def constraints(self, z: np.ndarray):
         """(d, G): the tips' signed distances and the 6 x 14 constraint matrix of eq. (cons)."""
-        k = self.dynamics.contacts_at(z[:NUM_JOINTS], z[8:11], rotation_exp(z[11:14]) @ self.base)
+        k = self.dynamics.contacts_at(z[Z_Q], z[Z_P], rotation_exp(z[Z_THETA]) @ self.base)
         return k.d, k.G
 
 

@@ -32,6 +32,7 @@ from pinch_drake.station.reference import station_state_from_plant_state
 # for a step now and then), so what is checked is that the grasp never holds more energy than
 # it started with less what W dissipated.
 ENERGY_RESIDUAL_REL = 1e-4
+DVDT_TOLERANCE = 1e-5  # J/s: the noise of V differenced at the log period
 CONSTRAINT_DRIFT = 1e-6  # m, reference station
 EIG_MAX_REAL = 1e-6  # 1/s
 EQUILIBRIUM_RESIDUAL = 1e-6  # m/s^2 (rad/s^2): the accelerations at the linearisation point
@@ -64,9 +65,6 @@ def energy_series(log: SimulationLog) -> EnergySeries:
     else:
         elastic = contact_energy_bound(log)
     return EnergySeries(log.t, V, W, dissipated, V - V[0] + dissipated, elastic)
-
-
-DVDT_TOLERANCE = 1e-5  # J/s: the noise of V differenced at the log period
 
 
 @dc.dataclass
