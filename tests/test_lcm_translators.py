@@ -1,10 +1,10 @@
 """Message <-> vector translation (memq:// and fixed inputs), and the committed generated types."""
 
 import filecmp
-import shutil
 import subprocess
 from pathlib import Path
 
+import lcm
 import numpy as np
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
@@ -38,7 +38,8 @@ def output(system, port, **inputs):
 
 
 def test_generated_types_match_lcm_gen(tmp_path):
-    lcm_gen = shutil.which("lcm-gen")
+    # The wheel's binary, not a PATH lookup: CI runs .venv/bin/python without activating the venv.
+    lcm_gen = Path(lcm.__file__).parent.parent / "bin" / "lcm-gen"
     sources = sorted((ROOT / "hardware" / "lcmtypes").glob("*.lcm"))
     subprocess.run([lcm_gen, "-p", "--ppath", str(tmp_path), *map(str, sources)], check=True)
     committed = ROOT / "pinch_drake" / "hardware" / "lcmtypes"
