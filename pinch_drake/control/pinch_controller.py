@@ -13,6 +13,9 @@ from pinch_drake.hand import SIM_HAND, Hand, make_finger_plant, tip_frames
 from pinch_drake.scenario import ControllerConfig
 
 
+_ORIGIN = np.zeros(3)
+
+
 def controller_torques(v, J_tips, p_tips, frames, rolling, f_d, K_v, r):
     """Eq. (control) for both fingers, from tip kinematics.
 
@@ -27,8 +30,12 @@ def controller_torques(v, J_tips, p_tips, frames, rolling, f_d, K_v, r):
     force = (f_d / math.sqrt(d @ d)) * d  # f_d t1t2
     # (-1)^i: finger 1 pushes along +t1t2, finger 2 along -t1t2; the rolling terms are the torques
     # -r f_d [(-1)^(i+1) t_xi sin(psi) - t_yi sin(phi)] on each tip, as spatial forces [tau; f].
-    wrenches = np.concatenate((a * frames[0:3] + b * frames[3:6], force,
-                               b * frames[9:12] - a * frames[6:9], -force))
+    # Written into one buffer: on 3-vectors numpy's per-call overhead is the whole cost.
+    wrenches = np.empty(12)
+    wrenches[0:3] = a * frames[0:3] + b * frames[3:6]
+    wrenches[3:6] = force
+    wrenches[6:9] = b * frames[9:12] - a * frames[6:9]
+    wrenches[9:12] = -force
     return wrenches @ J_tips - K_v * v
 
 
@@ -47,6 +54,10 @@ class PinchController(LeafSystem):
     (forward Euler) from phi1' = t_y1.w_t1, phi2' = -t_y2.w_t2, psi1' = t_x1.w_t1, psi2' = t_x2.w_t2;
     with ``control_period`` 0 they are continuous state, the continuous-time controller of the
     paper's appendix (for the reference station and the passivity analysis).
+
+    Optional input ``enabled`` (GraspPhaseLogic ``grasping``; unconnected: always on): below 0.5,
+    the torques are zero and each update sets the rolling angles to zero, so they start at zero
+    when grasping begins (discrete controller only).
 
     ``hand`` gives the kinematics (pinch_drake.hand; ``scenario_hand(scenario)``) and the joint
     count n per finger, so ``config.K_v`` has n gains and the state ports 4 n entries.
@@ -68,6 +79,7 @@ class PinchController(LeafSystem):
         self._period = config.control_period
         self._state_port = self.DeclareVectorInputPort("finger_state", 2 * n)
         self._frames_port = self.DeclareVectorInputPort("contact_frames", 12)
+        self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
         if self._period > 0:
             self._rolling = self.DeclareDiscreteState(4)
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._integrate_rolling)
@@ -83,21 +95,21 @@ class PinchController(LeafSystem):
         self.DeclareVectorOutputPort(
             "joint_torques", n, self._calc_torques,
             prerequisites_of_calc={self._state_port.ticket(), self._frames_port.ticket(),
-                                   rolling_ticket})
+                                   self._enabled_port.ticket(), rolling_ticket})
         self.DeclareVectorOutputPort(
             "rolling_angles", 4, self._copy_rolling, prerequisites_of_calc={rolling_ticket})
 
     def _calc_kinematics(self, context, value) -> None:
         x = self._state_port.Eval(context)
-        if not np.all(np.isfinite(x)):
+        if not math.isfinite(x.sum()):  # NaN or inf anywhere (cheaper than np.isfinite on 16)
             raise RuntimeError(f"PinchController: non-finite finger_state at t = {context.get_time()}")
-        self.plant.SetPositionsAndVelocities(self._plant_context, x)
-        world = self.plant.world_frame()
-        J = np.vstack([self.plant.CalcJacobianSpatialVelocity(
-            self._plant_context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
-            for frame in self.tip_frames])
-        p = tuple(frame.CalcPoseInWorld(self._plant_context).translation()
-                  for frame in self.tip_frames)
+        plant, plant_context, world = self.plant, self._plant_context, self.plant.world_frame()
+        plant.SetPositionsAndVelocities(plant_context, x)
+        J = np.empty((12, x.size // 2))
+        for i, frame in enumerate(self.tip_frames):
+            J[6 * i:6 * i + 6] = plant.CalcJacobianSpatialVelocity(
+                plant_context, JacobianWrtVariable.kV, frame, _ORIGIN, world, world)
+        p = tuple(frame.CalcPoseInWorld(plant_context).translation() for frame in self.tip_frames)
         value.set_value((J, p))
 
     def _rolling_angles(self, context) -> np.ndarray:
@@ -110,7 +122,13 @@ class PinchController(LeafSystem):
         v = self._state_port.Eval(context)[self._n:]
         return rolling_rates(v, J, self._frames_port.Eval(context))
 
+    def _enabled(self, context) -> bool:
+        return not self._enabled_port.HasValue(context) or self._enabled_port.Eval(context)[0] > 0.5
+
     def _calc_torques(self, context, output: BasicVector) -> None:
+        if not self._enabled(context):
+            output.SetZero()
+            return
         J, p = self._kinematics.Eval(context)
         v = self._state_port.Eval(context)[self._n:]
         output.SetFromVector(controller_torques(
@@ -118,12 +136,17 @@ class PinchController(LeafSystem):
             self._f_d, self._K_v, self._r))
 
     def _integrate_rolling(self, context, discrete_state) -> None:
+        if not self._enabled(context):
+            discrete_state.get_mutable_vector(self._rolling).SetZero()
+            return
         discrete_state.set_value(
             self._rolling, self._rolling_angles(context) + self._period * self._rolling_rates(context))
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         if self._period > 0:
             return  # Drake calls it for a system with no continuous state too
+        if not self._enabled(context):
+            raise RuntimeError("PinchController: the enabled input needs control_period > 0")
         derivatives.get_mutable_vector().SetFromVector(self._rolling_rates(context))
 
     def _copy_rolling(self, context, output: BasicVector) -> None:
