@@ -29,9 +29,20 @@ def _summary(m: dict) -> str:
         f"  beta residuals         psi {m['beta_residual_deg']['psi']:.3f} deg, "
         f"phi {m['beta_residual_deg']['phi']:.3f} deg",
         f"  slip at the contacts   {m['slip_speed_m_s'][0]:.1e} m/s, {m['slip_speed_m_s'][1]:.1e} m/s",
-    ] + _frame_error_lines(m["measured_frame_error_deg"]) + (
+    ] + _phase_lines(m) + _frame_error_lines(m["measured_frame_error_deg"]) + (
         [f"  not met                {', '.join(m['failed_criteria'])}"]
         if m["failed_criteria"] else []))
+
+
+def _phase_lines(m: dict) -> list[str]:
+    if "final_phase" not in m:
+        return []
+    if m["phase_switch_time_s"] is None:
+        return [f"  phases                 never switched to grasping (final: {m['final_phase']})"]
+    c1, c2 = m["contact_detected_s"]
+    return [f"  phases                 contact at {c1:.3f} s, {c2:.3f} s; grasping from "
+            f"{m['phase_switch_time_s']:.3f} s; {m['contact_losses']} re-closings; "
+            f"final: {m['final_phase']}"]
 
 
 def _frame_error_lines(errors) -> list[str]:

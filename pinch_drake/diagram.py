@@ -6,13 +6,14 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, ZeroOrderHold
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer, ZeroOrderHold
 
 from pinch_drake.analysis.dissipation import DissipationMeter
 from pinch_drake.control import PinchController
 from pinch_drake.control.frame_error import ContactFrameError
+from pinch_drake.control.grasp_phase import GraspPhaseLogic, TruthContactFlags
 from pinch_drake.hand import scenario_hand
-from pinch_drake.scenario import Scenario
+from pinch_drake.scenario import Scenario, ScenarioError
 from pinch_drake.station import make_station
 
 # Logged signals: logger name -> (subsystem, output port).
@@ -37,7 +38,8 @@ def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Me
     ``controller.frame_error_deg`` set, the frames pass through ContactFrameError and are logged as
     ``log.measured_frames``; with ``contact_frames: tactile`` the controller's frames come from
     the tactile estimators and are logged as ``log.measured_frames`` too; with ``meter``, a
-    DissipationMeter is logged as ``log.energy``.
+    DissipationMeter is logged as ``log.energy``; with ``scenario.phases``, GraspPhaseLogic drives
+    the station's mode and the controller's ``enabled`` and its ``phase`` is logged as ``log.phase``.
     ``controller`` replaces the scenario's PinchController (tests use it to break eq. control).
     """
     builder = DiagramBuilder()
@@ -63,6 +65,9 @@ def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Me
         systems["frame_error"] = error
         logged["measured_frames"] = ("frame_error", "contact_frames")
     builder.Connect(frames, controller.GetInputPort("contact_frames"))
+    if scenario.phases is not None:
+        systems["phase_logic"] = add_grasp_phases(builder, scenario, station, controller)
+        logged["phase"] = ("phase_logic", "phase")
     torques = controller.GetOutputPort("joint_torques")
     period = scenario.controller.control_period
     if period > 0 and not np.isclose(period, scenario.plant.time_step):
@@ -91,6 +96,35 @@ def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Me
     diagram = builder.Build()
     diagram.set_name("closed_loop")
     return diagram
+
+
+def add_grasp_phases(builder: DiagramBuilder, scenario: Scenario, station,
+                     controller) -> GraspPhaseLogic:
+    """GraspPhaseLogic between the contact flags (the tactile estimators' ``contact`` outputs, or
+    the station's ground truth through TruthContactFlags) and the station's mode inputs and the
+    controller's ``enabled``."""
+    if not station.HasInputPort("fingers.mode"):
+        raise ScenarioError(f"{scenario.name}: phases: this station has no position mode (use "
+                            f"the sim or hardware station)")
+    logic = builder.AddNamedSystem("phase_logic", GraspPhaseLogic(
+        scenario.phases, scenario.controller.control_period, scenario.initial.q))
+    if scenario.contact_frames == "tactile":
+        flags = builder.AddNamedSystem("contact_flags", Multiplexer(2))
+        for i in range(2):
+            builder.Connect(builder.GetSubsystemByName(f"tactile_estimator{i + 1}")
+                            .GetOutputPort("contact"), flags.get_input_port(i))
+    else:
+        flags = builder.AddNamedSystem("contact_flags", TruthContactFlags())
+        for name in ("signed_distance", "contact_forces"):
+            builder.Connect(station.GetOutputPort(f"contact_truth.{name}"),
+                            flags.GetInputPort(name))
+    builder.Connect(flags.get_output_port(), logic.GetInputPort("contact"))
+    builder.Connect(station.GetOutputPort("fingers.state_measured"),
+                    logic.GetInputPort("finger_state"))
+    for port in ("mode", "position_commanded"):
+        builder.Connect(logic.GetOutputPort(port), station.GetInputPort(f"fingers.{port}"))
+    builder.Connect(logic.GetOutputPort("grasping"), controller.GetInputPort("enabled"))
+    return logic
 
 
 def add_meshcat(builder: DiagramBuilder, station, meshcat: Meshcat) -> None:

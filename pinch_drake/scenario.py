@@ -109,6 +109,29 @@ class ConvergenceCriteria:
 
 
 @dc.dataclass
+class PhasesConfig:
+    """The grasp's closing phase (section "System Integration"; control/grasp_phase.py).
+
+    The fingers start at ``initial.q`` (open) and are driven in position mode to ``closing_q``
+    (all joint angles [rad], finger 1 first; targets past the object, so the tips press on it) by
+    the station's joint PD (``position_kp`` [N m/rad], ``position_kd`` [N m s/rad], the hand's own
+    position mode), the command moving at ``closing_speed`` [rad/s] per joint so that the tips
+    touch slowly instead of striking the object, until both contact flags have been up for ``contact_debounce`` [s]; then torque
+    mode under eq. (control). A flag down for longer than ``contact_loss_timeout`` [s] while
+    grasping re-closes; no contact on both tips within ``closing_timeout`` [s] of a closing's
+    start holds the joints where they are (MODE_HOLD).
+    """
+
+    closing_q: typing.List[float] = dc.field(default_factory=list)
+    contact_debounce: float = 0.005
+    contact_loss_timeout: float = 0.05
+    closing_timeout: float = 5.0
+    closing_speed: float = 1.0
+    position_kp: float = 2.0
+    position_kd: float = 0.05
+
+
+@dc.dataclass
 class Scenario:
     """One runnable diagram. The plant steps at 0.1 ms while the controller runs at 1 kHz: Drake's
     SAP-family solvers regularise friction so that a stuck contact creeps at a speed proportional
@@ -137,6 +160,9 @@ class Scenario:
     # TacTip images through the pose networks (section "dnn"), configured by ``tactile``.
     contact_frames: str = "truth"
     tactile: TactileConfig = dc.field(default_factory=TactileConfig)
+    # A grasp that starts open and closes (PhasesConfig); None: the run starts in contact, in
+    # torque mode.
+    phases: typing.Optional[PhasesConfig] = None
 
 
 def load_scenario(path_or_name) -> Scenario:
@@ -227,6 +253,22 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
           "tactile.camera_period/estimator_period", "must be > 0 s")
     check(len(t.weights) in (0, 2), "tactile.weights",
           f"needs two files (finger 1, finger 2) or none, got {t.weights}")
+    g = scenario.phases
+    if g is not None:
+        check(len(g.closing_q) == hand.num_joints and all(math.isfinite(x) for x in g.closing_q),
+              "phases.closing_q", f"needs {hand.num_joints} finite joint angles for hand "
+                                  f"{hand.name} (finger 1 first), got {g.closing_q}")
+        check(i.q is not None, "initial.q", "a scenario with phases starts open at initial.q")
+        check(c.control_period > 0, "controller.control_period",
+              "phases need a discrete controller (> 0 s) whose rolling angles can be reset")
+        for field in ("contact_debounce", "contact_loss_timeout"):
+            value = getattr(g, field)
+            check(math.isfinite(value) and value >= 0, f"phases.{field}", f"must be >= 0 s, got {value}")
+        for field in ("closing_timeout", "closing_speed", "position_kp"):
+            check(_finite_positive(getattr(g, field)), f"phases.{field}",
+                  f"must be > 0, got {getattr(g, field)}")
+        check(math.isfinite(g.position_kd) and g.position_kd >= 0, "phases.position_kd",
+              f"must be >= 0, got {g.position_kd}")
 
 
 def perturbed(scenario: Scenario) -> Scenario:

@@ -122,12 +122,14 @@ def random_case(kin, rng):
 
 
 def test_ports_and_attributes_have_the_documented_sizes(controller):
-    """finger_state 16, contact_frames 12 in; joint_torques 8, rolling_angles 4 out; 4 rolling states."""
+    """finger_state 16, contact_frames 12, enabled 1 (optional) in; joint_torques 8, rolling_angles
+    4 out; 4 rolling states."""
     assert controller.GetInputPort("finger_state").size() == 2 * NUM_JOINTS == 16
     assert controller.GetInputPort("contact_frames").size() == 12
     assert controller.GetOutputPort("joint_torques").size() == NUM_JOINTS == 8
     assert controller.GetOutputPort("rolling_angles").size() == 4
-    assert controller.num_input_ports() == 2 and controller.num_output_ports() == 2
+    assert controller.GetInputPort("enabled").size() == 1
+    assert controller.num_input_ports() == 3 and controller.num_output_ports() == 2
     context = controller.CreateDefaultContext()
     assert context.num_discrete_state_groups() == 1
     np.testing.assert_array_equal(context.get_discrete_state_vector().value(), np.zeros(4))

@@ -37,9 +37,11 @@ def criteria(log: SimulationLog, eq=None) -> dict[str, np.ndarray]:
     }
 
 
-def contact_lost_at(log: SimulationLog) -> float | None:
-    """The first time a tip has applied no force for CONTACT_LOSS_TIME, or None."""
-    f = log.signals["contact_forces"]
+def contact_lost_at(log: SimulationLog, start: float = 0.0) -> float | None:
+    """The first time from ``start`` on that a tip has applied no force for CONTACT_LOSS_TIME, or
+    None."""
+    keep = log.t >= start
+    f = log.signals["contact_forces"][:, keep]
     touching = np.vstack([np.linalg.norm(f[:3], axis=0), np.linalg.norm(f[3:], axis=0)]) > 0
     touching[:, 0] = True  # contact results are computed from the first step on
     dt = np.median(np.diff(log.t))
@@ -47,8 +49,25 @@ def contact_lost_at(log: SimulationLog) -> float | None:
     for i in range(2):
         lost = np.convolve(~touching[i], np.ones(window, dtype=int), "valid") >= window
         if lost.any():
-            return float(log.t[np.argmax(lost)])
+            return float(log.t[keep][np.argmax(lost)])
     return None
+
+
+def phase_figures(log: SimulationLog) -> dict:
+    """For a scenario with phases: the first switch to grasping and the contact detections that
+    led to it (NaN-free: None when it never switched), the number of lost contacts that re-closed
+    the hand, and the final phase (control/grasp_phase.py)."""
+    from pinch_drake.control.grasp_phase import Phase
+
+    phase = log.signals["phase"]
+    grasping = np.flatnonzero(phase[0] == Phase.GRASPING)
+    at_switch = phase[:, grasping[0]] if grasping.size else None
+    return {
+        "phase_switch_time_s": None if at_switch is None else float(at_switch[3]),
+        "contact_detected_s": None if at_switch is None else at_switch[1:3].tolist(),
+        "contact_losses": int(phase[4, -1]),
+        "final_phase": Phase(int(phase[0, -1])).label,
+    }
 
 
 def slip_speed(log: SimulationLog, k: int = -1) -> list[float]:
@@ -114,6 +133,7 @@ def compute_metrics(log: SimulationLog) -> dict:
     start = 1  # the first sample precedes the first contact solve
     w, v = log.signals["object_velocity"][:3, -1], log.signals["object_velocity"][3:, -1]
     settle = settle_time(log.t, met)
+    phases = phase_figures(log) if "phase" in log.signals else {}
     return {
         "scenario": log.scenario.name,
         "sim_time_s": float(log.t[-1]),
@@ -130,8 +150,10 @@ def compute_metrics(log: SimulationLog) -> dict:
                                "angular": float(np.linalg.norm(w))},
         "beta_residual_deg": {"psi": float(eq.beta_residual_psi_deg[-1]),
                               "phi": float(eq.beta_residual_phi_deg[-1])},
-        "contact_lost_at_s": contact_lost_at(log),
+        "contact_lost_at_s": contact_lost_at(log, phases.get("phase_switch_time_s") or 0.0)
+        if not phases or phases["phase_switch_time_s"] is not None else None,
         "slip_speed_m_s": slip_speed(log),
         "failed_criteria": [name for name, ok in each.items() if not ok[-1]],
         "measured_frame_error_deg": frame_errors_deg(log),
+        **phases,
     }

@@ -16,6 +16,7 @@ from pinch_drake.hand import (add_fingers, finger_actuation_selector, finger_sta
 from pinch_drake.scenario import ContactConfig, Scenario, ScenarioError, object_model_file
 from pinch_drake.station.object_model import load_object_model
 from pinch_drake.station.contact_truth import ContactTruth
+from pinch_drake.station.joint_mode import JointModeDriver
 from pinch_drake.station.spin_friction import SpinFriction
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -96,7 +97,8 @@ def make_sim_station(scenario: Scenario) -> Diagram:
     """The sim station: exported ports ``fingers.*`` (shared with every station) and cheat ports.
 
     ``fingers.state_measured`` [q1; q2; v1; v2], ``fingers.torque_commanded`` [u1; u2] (input),
-    ``fingers.torque_measured``; cheats: ``contact_truth.contact_frames``, ``.contact_forces``,
+    ``fingers.torque_measured``; with ``scenario.phases``, also the inputs ``fingers.mode`` and
+    ``fingers.position_commanded`` (hardware.protocol modes, JointModeDriver); cheats: ``contact_truth.contact_frames``, ``.contact_forces``,
     ``.contact_points``, ``.signed_distance``, ``plant_state``, ``contact_results``,
     ``query_object``. Raises ScenarioError if the object is not one convex body (its mesh would
     otherwise be replaced by its convex hull without a word).
@@ -113,7 +115,15 @@ def make_sim_station(scenario: Scenario) -> Diagram:
     B = finger_actuation_selector(plant, fingers)
     torque_in = builder.AddNamedSystem("finger_torque_selector", MatrixGain(B))
     builder.Connect(torque_in.get_output_port(), plant.get_actuation_input_port())
-    builder.ExportInput(torque_in.get_input_port(), "fingers.torque_commanded")
+    if scenario.phases is None:
+        builder.ExportInput(torque_in.get_input_port(), "fingers.torque_commanded")
+    else:
+        driver = builder.AddNamedSystem("joint_mode_driver", JointModeDriver(
+            B.shape[1], scenario.phases.position_kp, scenario.phases.position_kd))
+        builder.Connect(driver.get_output_port(), torque_in.get_input_port())
+        builder.Connect(state.get_output_port(), driver.GetInputPort("state"))
+        for port in ("torque_commanded", "mode", "position_commanded"):
+            builder.ExportInput(driver.GetInputPort(port), f"fingers.{port}")
     torque_out = builder.AddNamedSystem("finger_torque_measured", MatrixGain(B.T))
     builder.Connect(plant.get_net_actuation_output_port(), torque_out.get_input_port())
     builder.ExportOutput(torque_out.get_output_port(), "fingers.torque_measured")
