@@ -213,3 +213,14 @@ def test_grasp_cube_closes_detects_both_contacts_and_grasps(grasp_run):
     assert metrics["phase_switch_time_s"] == pytest.approx(switch)
     assert metrics["contact_detected_s"] == pytest.approx([c1, c2])
     assert metrics["contact_lost_at_s"] is None and metrics["final_phase"] == "grasping"
+
+
+def test_tactile_contact_flags_switch_within_a_sensor_period_of_the_true_contact(grasp_run):
+    scenario = load_scenario("grasp_cube_tactile")
+    log = simulate(scenario, duration=0.7, progress=False)
+    metrics = compute_metrics(log)
+    assert metrics["final_phase"] == "grasping" and metrics["contact_losses"] == 0
+    truth = compute_metrics(grasp_run)["contact_detected_s"]
+    lag = scenario.tactile.estimator_period + scenario.tactile.camera_period
+    for tactile_s, truth_s in zip(metrics["contact_detected_s"], truth):
+        assert truth_s < tactile_s < truth_s + lag
