@@ -82,6 +82,11 @@ def cmd_simulate(args) -> int:
     print(_summary(metrics))
     if args.json:
         write_json(args.json, metrics)
+    if metrics.get("final_phase") == "timed_out":
+        print(f"pinch-drake: {scenario.name}: closing timed out: no contact on both fingertips "
+              f"within phases.closing_timeout = {scenario.phases.closing_timeout:g} s; the joints "
+              f"are held where they were", file=sys.stderr)
+        return EXIT_FAILED
     if args.plot:
         from pinch_drake.analysis.plots import plot_time_responses
 

@@ -2,6 +2,8 @@
 modes, the controller's reset, and a short closing -> grasping run of grasp_cube."""
 
 import dataclasses as dc
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -224,3 +226,18 @@ def test_tactile_contact_flags_switch_within_a_sensor_period_of_the_true_contact
     lag = scenario.tactile.estimator_period + scenario.tactile.camera_period
     for tactile_s, truth_s in zip(metrics["contact_detected_s"], truth):
         assert truth_s < tactile_s < truth_s + lag
+
+
+def test_simulate_reports_a_closing_that_never_touches_and_fails(tmp_path, capsys):
+    from pinch_drake.cli import main
+
+    scenario = tmp_path / "no_touch.yaml"
+    scenario.write_text(
+        (Path(__file__).parents[1] / "diagrams" / "grasp_cube.yaml").read_text()
+        + "  closing_timeout: 0.05\n"
+        + "  closing_speed: 0.01\n")  # too slow to reach the cube within the time-out
+    report = tmp_path / "m.json"
+    assert main(["simulate", str(scenario), "--duration", "0.1", "--json", str(report)]) == 1
+    assert "closing timed out" in capsys.readouterr().err
+    metrics = json.loads(report.read_text())
+    assert metrics["final_phase"] == "timed_out" and metrics["phase_switch_time_s"] is None
