@@ -16,6 +16,7 @@ from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubsc
 from pydrake.systems.primitives import LogVectorOutput
 
 from pinch_drake.control import PinchController
+from pinch_drake.diagram import LOGGED
 from pinch_drake.hand import make_finger_plant, scenario_hand
 from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.lcmtypes import estop_t, hand_command_t, hand_status_t, tactile_pose_t
@@ -28,16 +29,10 @@ from pinch_drake.scenario import Scenario
 from pinch_drake.station import make_station
 from pinch_drake.station.hardware import SENSOR_IDS, joint_names
 
-# Logged signals: logger name -> (subsystem, output port); the names of diagram.LOGGED, so that
-# analysis.metrics works on the fake hand's log as on a simulation's.
+# Logged signals: diagram.LOGGED's, so that analysis.metrics works on the fake hand's log as on
+# a simulation's, with the torques the driver applied and its own state.
 FAKE_HAND_LOGGED = {
-    "plant_state": ("station", "plant_state"),
-    "finger_state": ("station", "fingers.state_measured"),
-    "contact_forces": ("station", "contact_truth.contact_forces"),
-    "contact_points": ("station", "contact_truth.contact_points"),
-    "contact_frames": ("station", "contact_truth.contact_frames"),
-    "signed_distance": ("station", "contact_truth.signed_distance"),
-    "rolling_angles": ("controller", "rolling_angles"),
+    **LOGGED,
     "joint_torques": ("driver", "torque"),
     "driver": ("driver", "driver"),
     "driver_counts": ("driver", "counts"),
