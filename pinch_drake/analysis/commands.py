@@ -59,7 +59,7 @@ def cmd_verify_passivity(args) -> int:
     return 0 if result.passed else EXIT_FAILED
 
 
-def _equilibrium_shift(baseline, perturbed) -> dict:
+def equilibrium_shift(baseline, perturbed) -> dict:
     """How far the error moved the equilibrium: object pose and tip centres at the runs' ends."""
     from pinch_drake.analysis.equilibrium import tip_positions
     from pinch_drake.hand import scenario_hand
@@ -103,7 +103,7 @@ def cmd_frame_error(args) -> int:
     except SimulationError as e:
         print(f"FAIL: {scenario.name}: {e}; no results written", file=sys.stderr)
         return EXIT_FAILED
-    shift = _equilibrium_shift(results[0].log, results[1].log)
+    shift = equilibrium_shift(results[0].log, results[1].log)
     for label, result in zip(("without error", f"with errors {args.errors_deg} deg"), results):
         print(f"[{label}]")
         print(_summary(result.report))

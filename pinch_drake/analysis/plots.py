@@ -82,7 +82,7 @@ def plot_passivity(result, path: str) -> None:
     plt.close(fig)
 
 
-def _finger_chains(plant, context, fingers):
+def finger_chains(plant, context, fingers):
     """Per finger, the points base, link0..link3 origins and the tip centre, in the hand frame."""
     chains = []
     for finger in fingers:
@@ -119,12 +119,12 @@ def plot_equilibria(logs, labels, path: str) -> None:
         model = load_object_model(log.scenario.object.shape)
         ax.add_patch(Polygon(_outline_xz(model, X_HB), closed=True, fill=False, color=color,
                              lw=1.5))
-        for chain in _finger_chains(plant, context, fingers):
+        for chain in finger_chains(plant, context, fingers):
             ax.plot(chain[:, 0], chain[:, 2], "-o", color=color, ms=3, lw=2.5, alpha=0.8)
             ax.add_patch(Circle((chain[-1, 0], chain[-1, 2]), log.scenario.controller.r,
                                 fill=False, color=color, lw=1.5))
         c = log.signals["contact_points"][:, -1]
-        tips = [chain[-1] for chain in _finger_chains(plant, context, fingers)]
+        tips = [chain[-1] for chain in finger_chains(plant, context, fingers)]
         ax.plot([tips[0][0], tips[1][0]], [tips[0][2], tips[1][2]], ":", color=color, lw=1)
         ax.plot([c[0], c[3]], [c[2], c[5]], "--", color=color, lw=1)
         ax.plot([], [], color=color, lw=2.5, label=label)
