@@ -1,17 +1,27 @@
 """The contact-frame convention, in one place.
 
 Contact frame i is (t_x, t_y, n_z), right-handed, n_z pointing from the fingertip centre into the
-object, so the contact point is p_t + r n_z. t_y_i is finger i's own base y axis projected on the
-contact tangent plane, as a tactile sensor on that finger would report it. Finger 2 is finger 1
-turned by pi about z, so t_y1 ~ -t_y2 and t_x1 ~ t_x2.
-
-This differs from DESIGN.md (t_y1 ~ t_y2, t_x1 ~ -t_x2) on purpose: with the paper's signs,
-phi = phi2 - phi1 and psi = psi1 - psi2 are then the *relative* rotations of the two tips, and the
-rolling terms of eq. (control) put opposite torques on the two tips. With DESIGN.md's frames they
-are sums, the two tips get identical torques, and no equilibrium exists where a trapezoid or an
-off-diameter sphere needs opposite ones (condition 3 asks (t_x1 + t_x2) . t1t2 = 0); in simulation
-both objects are squeezed out of the grasp. The port layout is the 12-vector
+object, so the contact point is p_t + r n_z. The port layout is the 12-vector
 [t_x1, t_y1, t_x2, t_y2] in the hand frame.
+
+Two conventions, for two uses:
+
+- **Measured frames** (the ``contact_frames`` ports of the stations and the tactile estimator):
+  t_y_i is finger i's own base y axis projected on the contact tangent plane
+  (``tangents_from_normal(n_z, hand.finger_y[i])``), as a tactile sensor on that finger reports
+  it. Only the normal n_z is a measurement: a sensor pressed on a flat surface cannot see the
+  rotation of the tangents about n_z.
+- **Controller frames** (``mirror_frames``): the tangents the controller uses in eqs. (control)
+  and (psiall) are re-derived from the measured normals. With u the hand's reference axis made
+  orthogonal to t1t2, t_y1 is u projected on plane 1 and t_y2 is -u projected on plane 2. At
+  any state meeting condition 1 (t1t2 parallel to c1c2, i.e. n_z2 - n_z1 parallel to t1t2), frame
+  2 is then the mirror image of frame 1 through the plane normal to t1t2, with t_y flipped, so the
+  two fingers' versions of condition 3 agree: t_y1.t1t2 = t_y2.t1t2 (= sin beta_psi) and
+  t_x1.t1t2 = -t_x2.t1t2 (= sin beta_phi), and the paper's equilibrium exists wherever condition 1
+  holds. Neither the paper's own t_y1 ~ t_y2 (DESIGN.md; inconsistent unless t_y.t1t2 = 0, it
+  squeezes a trapezoid out of the grasp) nor the per-finger frames above (consistent only when
+  |n_z1.y| = |n_z2.y|; an off-plane trapezoid or sphere grasp then drifts at ~1e-4 rad/s forever
+  on the rigid reference model) has that property. Passivity (the appendix) holds for any frames.
 """
 
 from __future__ import annotations
@@ -30,15 +40,38 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      a[0] * b[1] - a[1] * b[0]])
 
 
+def _cross(a, b) -> tuple:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _tangents(n_z, y_ref) -> list:
+    """[t_x, t_y] of ``tangents_from_normal`` as 6 floats, from float sequences: on 3-vectors
+    Python floats are several times faster than numpy (this runs in every controller step)."""
+    nn = math.sqrt(n_z[0] * n_z[0] + n_z[1] * n_z[1] + n_z[2] * n_z[2])
+    n = (n_z[0] / nn, n_z[1] / nn, n_z[2] / nn)
+    k = y_ref[0] * n[0] + y_ref[1] * n[1] + y_ref[2] * n[2]
+    t = (y_ref[0] - k * n[0], y_ref[1] - k * n[1], y_ref[2] - k * n[2])
+    norm = math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+    if norm < 1e-6:
+        raise ValueError("contact normal is parallel to the tangent reference axis: t_y is undefined")
+    t_y = (t[0] / norm, t[1] / norm, t[2] / norm)
+    return [*_cross(t_y, n), *t_y]
+
+
 def tangents_from_normal(n_z: np.ndarray, y_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(t_x, t_y): t_y is y_ref projected on the plane normal to n_z, t_x = t_y x n_z."""
-    n_z = n_z / math.sqrt(n_z @ n_z)
-    t_y = y_ref - (y_ref @ n_z) * n_z
-    norm = math.sqrt(t_y @ t_y)
-    if norm < 1e-6:
-        raise ValueError("contact normal is parallel to the hand's y axis: t_y is undefined")
-    t_y = t_y / norm
-    return cross(t_y, n_z), t_y
+    t = np.array(_tangents(n_z.tolist(), y_ref.tolist()))
+    return t[0:3], t[3:6]
+
+
+def mirror_frames(frames: np.ndarray, t1t2: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """The controller frames [t_x1, t_y1, t_x2, t_y2]: the normals of ``frames`` (any tangents),
+    tangents from +-u, u = ``reference`` orthogonalised against the unit vector ``t1t2``."""
+    f, v, r = frames.tolist(), t1t2.tolist(), reference.tolist()
+    k = r[0] * v[0] + r[1] * v[1] + r[2] * v[2]
+    u = (r[0] - k * v[0], r[1] - k * v[1], r[2] - k * v[2])
+    return np.array(_tangents(_cross(f[0:3], f[3:6]), u)
+                    + _tangents(_cross(f[6:9], f[9:12]), (-u[0], -u[1], -u[2])))
 
 
 def pack(t_x1, t_y1, t_x2, t_y2) -> np.ndarray:

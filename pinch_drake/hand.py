@@ -73,6 +73,13 @@ class Hand:
         return tuple(np.round(self.mount(f).rotation().col(1), 12) + 0.0 for f in self.pinching)
 
     @property
+    def tangent_reference(self) -> np.ndarray:
+        """The axis u of the controller's contact frames (contact_frames.mirror_frames): the unit
+        vector along finger_y[0] - finger_y[1] (H's y axis for both bundled hands)."""
+        u = self.finger_y[0] - self.finger_y[1]
+        return u / np.linalg.norm(u)
+
+    @property
     def nominal_q(self) -> np.ndarray:
         """[q1; q2] of the posture the IK stays close to: each base joint turns its finger's x axis
         (its curling direction) towards the other finger's base, the flexion joints at flexion_q."""

@@ -81,8 +81,35 @@ def fingers(frames):
     return [(frames[0:3], frames[3:6]), (frames[6:9], frames[9:12])]
 
 
+def expected_controller_frames(kin, q, frames):
+    """The measured normals with tangents from +-u, u = H_y made orthogonal to t1t2 (the mirror
+    convention), written out here independently of contact_frames.mirror_frames."""
+    p_t1, p_t2 = kin.position(q, 0), kin.position(q, 1)
+    t1t2 = (p_t2 - p_t1) / np.linalg.norm(p_t2 - p_t1)
+    u = np.array([0.0, 1.0, 0.0]) - t1t2[1] * t1t2
+    out = []
+    for (t_x, t_y), sign in zip(fingers(frames), (1.0, -1.0)):
+        n = np.cross(t_x, t_y)
+        t_y_new = sign * (u - (u @ n) * n)
+        t_y_new /= np.linalg.norm(t_y_new)
+        out += [np.cross(t_y_new, n), t_y_new]
+    return np.concatenate(out)
+
+
+def test_controller_frames_keep_the_normals_and_mirror_the_tangents(controller, kin):
+    """controller_frames: the input's normals, t_y from +-(H_y orthogonal to t1t2)."""
+    rng = np.random.default_rng(5)
+    for _ in range(N_RANDOM):
+        q, v, frames, rolling = random_case(kin, rng)
+        context = make_context(controller, q, v, frames, rolling)
+        np.testing.assert_allclose(controller.GetOutputPort("controller_frames").Eval(context),
+                                   expected_controller_frames(kin, q, frames), atol=1e-12)
+
+
 def paper_torques(kin, q, v, frames, rolling, cfg=CONFIG):
-    """Eq. (control) per finger i = 1, 2, exactly as printed, with eq. (psiall)."""
+    """Eq. (control) per finger i = 1, 2, exactly as printed, with eq. (psiall), on the
+    controller's frames."""
+    frames = expected_controller_frames(kin, q, frames)
     phi1, phi2, psi1, psi2 = rolling
     psi, phi = psi1 - psi2, phi2 - phi1  # eq. (psiall)
     p_t1, p_t2 = kin.position(q, 0), kin.position(q, 1)
@@ -123,13 +150,14 @@ def random_case(kin, rng):
 
 def test_ports_and_attributes_have_the_documented_sizes(controller):
     """finger_state 16, contact_frames 12, enabled 1 (optional) in; joint_torques 8, rolling_angles
-    4 out; 4 rolling states."""
+    4, controller_frames 12 out; 4 rolling states."""
     assert controller.GetInputPort("finger_state").size() == 2 * NUM_JOINTS == 16
     assert controller.GetInputPort("contact_frames").size() == 12
     assert controller.GetOutputPort("joint_torques").size() == NUM_JOINTS == 8
     assert controller.GetOutputPort("rolling_angles").size() == 4
     assert controller.GetInputPort("enabled").size() == 1
-    assert controller.num_input_ports() == 3 and controller.num_output_ports() == 2
+    assert controller.GetOutputPort("controller_frames").size() == 12
+    assert controller.num_input_ports() == 3 and controller.num_output_ports() == 3
     context = controller.CreateDefaultContext()
     assert context.num_discrete_state_groups() == 1
     np.testing.assert_array_equal(context.get_discrete_state_vector().value(), np.zeros(4))
@@ -172,8 +200,9 @@ def test_tip_frames_sit_where_the_finger_model_puts_them(controller, kin):
 
 
 def expected_rates(kin, q, v, frames):
-    """[phi1', phi2', psi1', psi2'] = [t_y1.w_t1, -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]."""
-    (t_x1, t_y1), (t_x2, t_y2) = fingers(frames)
+    """[phi1', phi2', psi1', psi2'] = [t_y1.w_t1, -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2] on the
+    controller's frames."""
+    (t_x1, t_y1), (t_x2, t_y2) = fingers(expected_controller_frames(kin, q, frames))
     w = [kin.jacobians(q, i)[1] @ v[i * JOINTS_PER_FINGER:(i + 1) * JOINTS_PER_FINGER]
          for i in range(2)]
     return np.array([t_y1 @ w[0], -t_y2 @ w[1], t_x1 @ w[0], t_x2 @ w[1]])
@@ -227,7 +256,8 @@ def test_single_rolling_angle_gives_the_psiall_moment_directions(controller, kin
     rolling[slot] = a
     delta = torques(controller, q, v, frames, rolling) - torques(controller, q, v, frames, np.zeros(4))
     s = CONFIG.r * CONFIG.f_d * np.sin(a)
-    for i, ((t_x, t_y), sign) in enumerate(zip(fingers(frames), (sign1, sign2))):
+    mirrored = expected_controller_frames(kin, q, frames)
+    for i, ((t_x, t_y), sign) in enumerate(zip(fingers(mirrored), (sign1, sign2))):
         direction = t_x if axis == "t_x" else t_y
         J_w = kin.jacobians(q, i)[1]
         np.testing.assert_allclose(delta[i * 4:(i + 1) * 4], J_w.T @ (sign * s * direction),

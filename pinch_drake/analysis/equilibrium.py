@@ -10,6 +10,7 @@ import dataclasses as dc
 
 import numpy as np
 
+from pinch_drake import contact_frames
 from pinch_drake.hand import SIM_HAND, Hand, make_finger_plant, tip_frames
 
 
@@ -58,7 +59,11 @@ def equilibrium_series(signals: dict, f_d: float, hand: Hand = SIM_HAND) -> Equi
     force_error = np.max(np.abs(force - f_d), axis=0) / f_d
     # The true frames, also when the controller was given erroneous ones (measured_frames): the
     # equilibrium manifold is the physical one (section "Simulation results", Fig. sysfp090err).
-    frames = signals["contact_frames"]
+    # ... in the controller's convention (contact_frames.mirror_frames), in which the two
+    # fingers' beta agree wherever condition 1 holds.
+    frames = np.column_stack([
+        contact_frames.mirror_frames(f, t, hand.tangent_reference)
+        for f, t in zip(signals["contact_frames"].T, t1t2.T)])
     t_x = (frames[0:3], frames[6:9])
     t_y = (frames[3:6], frames[9:12])
     phi1, phi2, psi1, psi2 = signals["rolling_angles"]

@@ -9,6 +9,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from pinch_drake import contact_frames
 from pinch_drake.hand import SIM_HAND, Hand, make_finger_plant, tip_frames
 from pinch_drake.scenario import ControllerConfig
 
@@ -59,6 +60,11 @@ class PinchController(LeafSystem):
     the torques are zero and each update sets the rolling angles to zero, so they start at zero
     when grasping begins (discrete controller only).
 
+    Of the measured ``contact_frames`` only the normals n_zi = t_xi x t_yi are used: the
+    tangents in eq. (control) and in the rolling rates are re-derived from them in the mirror
+    convention (contact_frames.mirror_frames), which makes condition 3 the same for both fingers
+    at every state where condition 1 holds. Output ``controller_frames`` gives them.
+
     ``hand`` gives the kinematics (pinch_drake.hand; ``scenario_hand(scenario)``) and the joint
     count n per finger, so ``config.K_v`` has n gains and the state ports 4 n entries.
     """
@@ -92,12 +98,23 @@ class PinchController(LeafSystem):
             "tip_kinematics",
             ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_kinematics),
             {self._state_port.ticket()})
+        self._reference = hand.tangent_reference
+        # The controller frames, once per finger state and measured frames.
+        self._frames = self.DeclareCacheEntry(
+            "controller_frames",
+            ValueProducer(allocate=AbstractValue.Make(np.zeros(12)).Clone,
+                          calc=self._calc_frames),
+            {self._state_port.ticket(), self._frames_port.ticket()})
         self.DeclareVectorOutputPort(
             "joint_torques", n, self._calc_torques,
             prerequisites_of_calc={self._state_port.ticket(), self._frames_port.ticket(),
                                    self._enabled_port.ticket(), rolling_ticket})
         self.DeclareVectorOutputPort(
             "rolling_angles", 4, self._copy_rolling, prerequisites_of_calc={rolling_ticket})
+        self.DeclareVectorOutputPort(
+            "controller_frames", 12, lambda context, output: output.SetFromVector(
+                self._frames.Eval(context)),
+            prerequisites_of_calc={self._state_port.ticket(), self._frames_port.ticket()})
 
     def _calc_kinematics(self, context, value) -> None:
         x = self._state_port.Eval(context)
@@ -112,6 +129,12 @@ class PinchController(LeafSystem):
         p = tuple(frame.CalcPoseInWorld(plant_context).translation() for frame in self.tip_frames)
         value.set_value((J, p))
 
+    def _calc_frames(self, context, value) -> None:
+        _, (p_t1, p_t2) = self._kinematics.Eval(context)
+        d = p_t2 - p_t1
+        value.set_value(contact_frames.mirror_frames(
+            self._frames_port.Eval(context), d / math.sqrt(d @ d), self._reference))
+
     def _rolling_angles(self, context) -> np.ndarray:
         if self._period > 0:
             return context.get_discrete_state(self._rolling).value()
@@ -120,7 +143,7 @@ class PinchController(LeafSystem):
     def _rolling_rates(self, context) -> np.ndarray:
         J, _ = self._kinematics.Eval(context)
         v = self._state_port.Eval(context)[self._n:]
-        return rolling_rates(v, J, self._frames_port.Eval(context))
+        return rolling_rates(v, J, self._frames.Eval(context))
 
     def _enabled(self, context) -> bool:
         return not self._enabled_port.HasValue(context) or self._enabled_port.Eval(context)[0] > 0.5
@@ -132,7 +155,7 @@ class PinchController(LeafSystem):
         J, p = self._kinematics.Eval(context)
         v = self._state_port.Eval(context)[self._n:]
         output.SetFromVector(controller_torques(
-            v, J, p, self._frames_port.Eval(context), self._rolling_angles(context),
+            v, J, p, self._frames.Eval(context), self._rolling_angles(context),
             self._f_d, self._K_v, self._r))
 
     def _integrate_rolling(self, context, discrete_state) -> None:
