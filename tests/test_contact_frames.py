@@ -1,6 +1,8 @@
-"""The contact-frame convention (pinch_drake/contact_frames.py): (t_x, t_y, n_z) right-handed, n_z
-from the tip centre into the object, t_y_i finger i's base y axis projected, so t_y1 ~ -t_y2 and
-t_x1 ~ t_x2; checked on tangents_from_normal and on the sim station's ground truth."""
+"""The contact-frame conventions (pinch_drake/contact_frames.py): (t_x, t_y, n_z) right-handed, n_z
+from the tip centre into the object. Measured frames: t_y_i finger i's base y axis projected, so
+t_y1 ~ -t_y2 and t_x1 ~ t_x2; checked on tangents_from_normal and on the sim station's ground
+truth. Controller frames (mirror_frames): the measured normals, tangents from +-(H_y orthogonal to
+t1t2), which make condition 3 the same for both fingers wherever condition 1 holds."""
 
 import dataclasses as dc
 
@@ -8,6 +10,7 @@ import numpy as np
 import pytest
 
 from pinch_drake import contact_frames
+from pinch_drake.contact_frames import FINGER_Y, HAND_Y
 from pinch_drake.diagram import build_closed_loop
 from pinch_drake.hand import FINGER_NAMES, TIP_RADIUS
 from pinch_drake.scenario import load_scenario
@@ -66,6 +69,52 @@ def test_equilibrium_condition_3_is_consistent_on_a_wedge():
     s = t_x1 + t_x2
     e = np.array([-s[2], 0.0, s[0]]) / np.hypot(s[0], s[2])
     assert abs(e[0]) > 0.99
+
+
+def condition_1_states(count, seed=3):
+    """(t1t2, n_z1, n_z2) with n_z2 - n_z1 parallel to t1t2 (condition 1: t1t2 || c1c2)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        v = np.array([1.0, 0.0, 0.0]) + 0.3 * rng.normal(size=3)
+        v /= np.linalg.norm(v)
+        n1 = v + 0.6 * rng.normal(size=3)
+        n1 /= np.linalg.norm(n1)
+        yield v, n1, n1 - 2.0 * (n1 @ v) * v
+
+
+def condition_3_mismatch(frames, v):
+    """|sin(beta_psi) of finger 1 - finger 2|, |sin(beta_phi) of finger 1 - finger 2|."""
+    t_x1, t_y1, t_x2, t_y2 = contact_frames.unpack(frames)
+    return abs(t_y1 @ v - t_y2 @ v), abs(t_x1 @ v + t_x2 @ v)
+
+
+def test_mirror_frames_make_condition_3_the_same_for_both_fingers():
+    """At 50 random states meeting condition 1 the two fingers' beta_psi and beta_phi agree with
+    the controller frames; with the measured (per-finger) frames they do not."""
+    worst_measured = 0.0
+    for v, n1, n2 in condition_1_states(50):
+        measured = contact_frames.pack(*contact_frames.tangents_from_normal(n1, FINGER_Y[0]),
+                                       *contact_frames.tangents_from_normal(n2, FINGER_Y[1]))
+        mirrored = contact_frames.mirror_frames(measured, v, HAND_Y)
+        assert max(condition_3_mismatch(mirrored, v)) < 1e-12
+        worst_measured = max(worst_measured, *condition_3_mismatch(measured, v))
+        t_x1, t_y1, t_x2, t_y2 = contact_frames.unpack(mirrored)
+        assert_right_handed_orthonormal(t_x1, t_y1, n1)
+        assert_right_handed_orthonormal(t_x2, t_y2, n2)
+        assert abs(t_y1 @ v) < 1.0 and t_y1 @ HAND_Y > 0 > t_y2 @ HAND_Y
+    assert worst_measured > 0.05
+
+
+def test_mirror_frames_use_only_the_normals():
+    """Turning a measured frame about its normal does not change the controller frames."""
+    for v, n1, n2 in condition_1_states(10, seed=4):
+        frames = contact_frames.pack(*contact_frames.tangents_from_normal(n1, FINGER_Y[0]),
+                                     *contact_frames.tangents_from_normal(n2, FINGER_Y[1]))
+        t_x1, t_y1 = frames[0:3], frames[3:6]
+        turned = frames.copy()
+        turned[0:3], turned[3:6] = 0.6 * t_x1 + 0.8 * t_y1, -0.8 * t_x1 + 0.6 * t_y1
+        np.testing.assert_allclose(contact_frames.mirror_frames(turned, v, HAND_Y),
+                                   contact_frames.mirror_frames(frames, v, HAND_Y), atol=1e-12)
 
 
 def test_normal_along_hand_y_is_rejected():
