@@ -123,7 +123,7 @@ def cmd_train(args) -> int:
                                                  "plot")),
         "seed": args.seed, "config_name": args.config, "net": dc.asdict(config),
         "data": data.config, "data_dir": str(args.data), "threads": args.threads,
-        "cpu": _cpu_name(), "train_time_s": history.wall_time_s, "epochs": len(history.val_loss),
+        "cpu": cpu_name(), "train_time_s": history.wall_time_s, "epochs": len(history.val_loss),
         "best_epoch": history.best_epoch, "stopped": history.stopped,
         "history": {"train_loss": history.train_loss, "val_loss": history.val_loss},
         "ssim_threshold": model.ssim_threshold, "tune": trial,
@@ -139,7 +139,7 @@ def cmd_train(args) -> int:
     return 0
 
 
-def _cpu_name() -> str:
+def cpu_name() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
