@@ -106,6 +106,7 @@ _COMMAND_MODULES: list[str] = [
     "pinch_drake.analysis.commands",
     "pinch_drake.tactile.commands",
     "pinch_drake.hardware.commands",
+    "pinch_drake.reproduce.commands",
 ]
 
 
