@@ -18,7 +18,7 @@ from pinch_drake.hand import HandError, scenario_hand
 from pinch_drake.tactile.config import TactileConfig
 from pinch_drake.resources import ResourceError, diagram_path, model_path
 
-OBJECT_SHAPES = ("cube", "trapezoid", "sphere", "ellipsoid")
+OBJECT_SHAPES = ("cube", "trapezoid", "sphere", "ellipsoid", "cylinder")
 CONTACT_FRAME_SOURCES = ("truth", "tactile")
 STATION_CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar")
 
@@ -30,8 +30,9 @@ class ScenarioError(ValueError):
 @dc.dataclass
 class ObjectConfig:
     """The grasped object, placed in the hand base frame: one of the paper's three (Fig. sys00),
-    the bundled ellipsoid, or the path of an SDF file (relative to the scenario file) with one
-    link named ``object``, its frame at the centre of mass, and one convex collision geometry."""
+    the bundled ellipsoid or cylinder, or the path of an SDF file (relative to the scenario file)
+    with one link named ``object``, its frame at the centre of mass, and one convex collision
+    geometry."""
 
     shape: str = "cube"
     position: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])

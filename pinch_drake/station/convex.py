@@ -4,9 +4,9 @@ Every shape answers one query in its own frame G: for a point p, ``closest(p)`` 
 (c, n, d): the closest point c of the surface, the outward unit normal n there and the signed
 distance d of p (negative inside). Outside the shape n = (p - c) / d, which is continuous in p
 even across edges and corners, so a tip sphere rolling over an edge sees a smoothly turning
-normal. The shapes: ``Box``, ``Sphere``, ``ConvexPolytope`` (from vertices, e.g. an OBJ mesh) and
-``ImplicitConvexShape`` (any smooth convex f(x) <= 0 with its gradient; ``Ellipsoid`` is one),
-so a new shape needs only a function and its gradient.
+normal. The shapes: ``Box``, ``Sphere``, ``Cylinder``, ``ConvexPolytope`` (from vertices, e.g. an
+OBJ mesh) and ``ImplicitConvexShape`` (any smooth convex f(x) <= 0 with its gradient;
+``Ellipsoid`` is one), so a new shape needs only a function and its gradient.
 """
 
 from __future__ import annotations
@@ -66,6 +66,30 @@ class Sphere(ConvexShape):
             raise ValueError("Sphere: the closest point of the centre is undefined")
         n = p / norm
         return self.R * n, n, norm - self.R
+
+
+class Cylinder(ConvexShape):
+    """The solid cylinder x^2 + y^2 <= R^2, |z| <= L/2 (Drake's Cylinder: axis along z)."""
+
+    def __init__(self, radius: float, length: float):
+        if not (radius > 0 and length > 0):
+            raise ValueError(f"Cylinder: radius and length must be > 0, got {radius}, {length}")
+        self.R, self.h = float(radius), 0.5 * float(length)
+
+    def closest(self, p):
+        rho = math.hypot(p[0], p[1])
+        radial = p[:2] / rho if rho > 0 else np.array([1.0, 0.0])  # on the axis: any direction
+        if rho <= self.R and abs(p[2]) <= self.h:  # inside: the nearer of the side and a cap
+            if self.R - rho < self.h - abs(p[2]):
+                return (np.array([*(self.R * radial), p[2]]), np.array([*radial, 0.0]),
+                        rho - self.R)
+            z = math.copysign(self.h, p[2])
+            return np.array([p[0], p[1], z]), np.array([0.0, 0.0, math.copysign(1.0, z)]), \
+                abs(p[2]) - self.h
+        c = np.array([*(min(rho, self.R) * radial), min(max(p[2], -self.h), self.h)])
+        diff = p - c
+        d = math.sqrt(diff @ diff)
+        return c, diff / d, d
 
 
 class ConvexPolytope(ConvexShape):

@@ -6,14 +6,16 @@ import dataclasses as dc
 
 import numpy as np
 from pydrake.geometry import Box as DrakeBox
-from pydrake.geometry import Convex, Ellipsoid as DrakeEllipsoid, Mesh, SceneGraph
+from pydrake.geometry import Convex, Cylinder as DrakeCylinder, Ellipsoid as DrakeEllipsoid, Mesh
+from pydrake.geometry import SceneGraph
 from pydrake.geometry import Sphere as DrakeSphere
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from pinch_drake.scenario import ScenarioError, object_model_file
-from pinch_drake.station.convex import Box, ConvexPolytope, ConvexShape, Ellipsoid, Sphere
+from pinch_drake.station.convex import (Box, ConvexPolytope, ConvexShape, Cylinder, Ellipsoid,
+                                        Sphere)
 
 
 @dc.dataclass(frozen=True)
@@ -35,11 +37,14 @@ class ObjectModel:
 
 
 def shape_from_drake(shape) -> ConvexShape:
-    """The closest-point shape of a Drake collision shape (box, sphere, ellipsoid, convex mesh)."""
+    """The closest-point shape of a Drake collision shape (box, sphere, cylinder, ellipsoid,
+    convex mesh)."""
     if isinstance(shape, DrakeBox):
         return Box(0.5 * shape.size())
     if isinstance(shape, DrakeSphere):
         return Sphere(shape.radius())
+    if isinstance(shape, DrakeCylinder):
+        return Cylinder(shape.radius(), shape.length())
     if isinstance(shape, DrakeEllipsoid):
         return Ellipsoid([shape.a(), shape.b(), shape.c()])
     if isinstance(shape, (Convex, Mesh)):
