@@ -35,7 +35,8 @@ def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Me
     """Station + PinchController fed with contact frames (ground truth or tactile).
 
     Every signal in LOGGED is recorded by a VectorLogSink named ``log.<name>``; with
-    ``controller.frame_error_deg`` set, the frames pass through ContactFrameError and are logged as
+    ``controller.frame_error_deg`` or ``frame_noise_deg`` set, the frames pass through
+    ContactFrameError (its noise seeded by ``scenario.seed``) and are logged as
     ``log.measured_frames``; with ``contact_frames: tactile`` the controller's frames come from
     the tactile estimators and are logged as ``log.measured_frames`` too; with ``meter``, a
     DissipationMeter is logged as ``log.energy``; with ``scenario.phases``, GraspPhaseLogic drives
@@ -57,9 +58,10 @@ def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Me
         frames = add_tactile_contact_frames(builder, station, scenario.tactile)
         systems["tactile"] = frames.get_system()
         logged["measured_frames"] = ("tactile", frames.get_name())
-    if any(scenario.controller.frame_error_deg):
-        error = builder.AddNamedSystem(
-            "frame_error", ContactFrameError(scenario.controller.frame_error_deg))
+    c = scenario.controller
+    if any(c.frame_error_deg) or any(c.frame_noise_deg):
+        error = builder.AddNamedSystem("frame_error", ContactFrameError(
+            c.frame_error_deg, c.frame_noise_deg, c.frame_noise_period, scenario.seed))
         builder.Connect(frames, error.get_input_port())
         frames = error.get_output_port()
         systems["frame_error"] = error

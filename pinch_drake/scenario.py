@@ -47,6 +47,11 @@ class ControllerConfig:
     ``frame_error_deg`` [deg, per contact] is a systematic error of the measured contact surface
     orientation (section "Simulation results"): the frame the controller receives is the true one
     turned by this angle about its t_y axis.
+
+    ``frame_noise_deg`` [deg; about t_x1, t_y1, t_x2, t_y2] adds a random error on top: standard
+    deviations of Gaussian tilts of each frame about its own t_x and t_y axes, drawn afresh
+    every ``frame_noise_period`` [s] from the scenario's ``seed`` and held in between (a stand-in
+    for the tactile estimator's error, whose roll and pitch are tilts about t_x and t_y).
     """
 
     f_d: float = 4.0
@@ -54,6 +59,8 @@ class ControllerConfig:
     r: float = 0.015
     control_period: float = 0.001
     frame_error_deg: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    frame_noise_deg: typing.List[float] = dc.field(default_factory=lambda: [0.0] * 4)
+    frame_noise_period: float = 0.1
 
 
 @dc.dataclass
@@ -209,6 +216,11 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
           f"must be >= 0 s (0: continuous time), got {c.control_period}")
     check(len(c.frame_error_deg) == 2 and all(abs(e) < 90 for e in c.frame_error_deg),
           "controller.frame_error_deg", f"needs 2 angles within +-90 deg, got {c.frame_error_deg}")
+    check(len(c.frame_noise_deg) == 4 and all(0 <= e < 90 for e in c.frame_noise_deg),
+          "controller.frame_noise_deg",
+          f"needs 4 standard deviations in [0, 90) deg, got {c.frame_noise_deg}")
+    check(_finite_positive(c.frame_noise_period), "controller.frame_noise_period",
+          f"must be > 0 s, got {c.frame_noise_period}")
     shape = scenario.object.shape
     check(shape in OBJECT_SHAPES or (shape.endswith(".sdf") and Path(shape).is_file()),
           "object.shape", f"unknown shape '{shape}' (choose from {', '.join(OBJECT_SHAPES)}, or "
