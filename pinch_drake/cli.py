@@ -107,6 +107,7 @@ _COMMAND_MODULES: list[str] = [
     "pinch_drake.tactile.commands",
     "pinch_drake.hardware.commands",
     "pinch_drake.reproduce.commands",
+    "pinch_drake.sweep.commands",
 ]
 
 
