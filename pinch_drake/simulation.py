@@ -13,7 +13,7 @@ from pydrake.systems.framework import Diagram, EventStatus
 
 from pinch_drake.control import PinchController
 from pinch_drake.diagram import build_closed_loop
-from pinch_drake.hand import scenario_hand
+from pinch_drake.hand import make_finger_plant, scenario_hand, tip_frames
 from pinch_drake.initial import solve_finger_ik, tip_targets_in_contact
 from pinch_drake.scenario import Scenario, perturbed
 from pinch_drake.station.reference import set_reference_initial_state
@@ -41,7 +41,6 @@ def set_initial_conditions(diagram: Diagram, context, scenario: Scenario) -> np.
     if not station.HasSubsystemNamed("plant"):
         return set_reference_initial_state(station, context, scenario)
     plant = station.GetSubsystemByName("plant")
-    controller = diagram.GetSubsystemByName("controller")
     plant_context = plant.GetMyMutableContextFromRoot(context)
     hand = scenario_hand(scenario)
     if scenario.initial.q is not None:
@@ -52,7 +51,8 @@ def set_initial_conditions(diagram: Diagram, context, scenario: Scenario) -> np.
         object_body = plant.GetBodyByName("object")
         (object_geometry,) = plant.GetCollisionGeometriesForBody(object_body)
         targets = tip_targets_in_contact(scenario, query, object_geometry)
-        q = solve_finger_ik(controller.plant, controller.tip_frames, targets, hand)
+        fingers, instances = make_finger_plant(hand)
+        q = solve_finger_ik(fingers, tip_frames(fingers, instances), targets, hand)
     n = hand.joints_per_finger
     for k, name in enumerate(hand.pinching):
         plant.SetPositions(plant_context, plant.GetModelInstanceByName(name), q[k * n:(k + 1) * n])
