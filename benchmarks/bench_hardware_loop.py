@@ -2,38 +2,28 @@
 over udpm://...?ttl=0 in a network namespace made for the run (needs root), for 60 s.
 
 Prints, for each side, the achieved rate, period jitter p50/p99/max, missed deadlines and the
-longest period, against the targets (p99 jitter <= 0.2 ms, no period over 5 ms), and the grasp
-metrics of the fake hand's plant. `--json FILE` writes both programs' reports.
+longest period, against the targets (p99 jitter <= 0.2 ms, no period over 5 ms), the CPU time per
+tick against the period, and the grasp metrics of the fake hand's plant. `--fifo-priority N` runs
+both under SCHED_FIFO, the hand pinned to the first of `--cpus` and the controller to the second.
+`--json FILE` writes both programs' reports and the load average before and after.
 
-    python benchmarks/bench_hardware_loop.py [--duration 60] [--real-time-rate 1] [--json FILE]
+    python benchmarks/bench_hardware_loop.py [--duration 60] [--real-time-rate 1]
+        [--scenario sim_cube] [--controller SCENARIO] [--fifo-priority N] [--cpus 1,0] [--json FILE]
 """
 
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
+from pinch_drake.hardware.netns import can_make_namespaces, deploy_commands, run_in_namespace
 from pinch_drake.output import write_json
 
 TARGET_P99_JITTER_MS = 0.2
 TARGET_MAX_PERIOD_MS = 5.0
 START_LEAD_S = 3.0  # the fake hand starts first; the controller waits for its first status
-
-SCRIPT = """
-set -e
-trap 'kill $(jobs -p) 2> /dev/null || true' EXIT
-ip link set lo up
-ip route add 224.0.0.0/4 dev lo
-{bin}/pinch-drake fake-hand sim_cube --duration {hand} --real-time-rate {rate} \
-    --json {out}/fake_hand.json > {out}/fake_hand.txt 2>&1 & HAND=$!
-sleep {lead}
-{bin}/pinch-drake hardware sim_cube --duration {duration} --real-time-rate {rate} \
-    --json {out}/hardware.json > {out}/hardware.txt 2>&1
-wait $HAND
-"""
 
 
 def side(name: str, loop: dict) -> str:
@@ -42,28 +32,40 @@ def side(name: str, loop: dict) -> str:
     return (f"{name:11s} {loop['rate_hz']:7.1f} Hz  jitter p50 {j['p50']:.3f} / p99 {j['p99']:.3f}"
             f" / max {j['max']:.2f} ms  missed {loop['missed_deadlines']:6d}  skipped "
             f"{loop['skipped_ticks']:6d}  longest {loop['max_period_ms']:.2f} ms  cpu/tick p50 "
-            f"{loop['cpu_ms']['p50']:.2f} ms  {'meets' if ok else 'MISSES'} targets")
+            f"{loop['cpu_ms']['p50']:.2f} / p99 {loop['cpu_ms']['p99']:.2f} ms  "
+            f"{'meets' if ok else 'MISSES'} targets")
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="controller seconds")
     parser.add_argument("--real-time-rate", type=float, default=1.0)
+    parser.add_argument("--scenario", default="sim_cube", help="the fake hand's scenario")
+    parser.add_argument("--controller", help="the controller's scenario (default: --scenario)")
+    parser.add_argument("--fifo-priority", type=int, metavar="N")
+    parser.add_argument("--cpus", default="1,0", help="hand,controller CPUs with --fifo-priority")
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args()
-    if os.geteuid() != 0:
+    options = ("", "")  # the hand's, the controller's
+    if args.fifo_priority is not None:
+        options = tuple(f"--fifo-priority {args.fifo_priority} --cpu {cpu}"
+                        for cpu in args.cpus.split(","))
+    load_before = os.getloadavg()
+    if not can_make_namespaces():
         print("bench_hardware_loop: needs root to create a network namespace", file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory() as out:
         lead = START_LEAD_S * args.real_time_rate  # in hand seconds
-        script = SCRIPT.format(bin=Path(sys.executable).parent, out=out,
-                               rate=args.real_time_rate, duration=args.duration,
-                               hand=args.duration + lead + 2.0, lead=START_LEAD_S)
-        env = dict(os.environ, OMP_NUM_THREADS="1")
-        subprocess.run(["unshare", "-n", "bash", "-c", script], check=True, env=env)
+        script = deploy_commands(args.scenario, args.controller or args.scenario,
+                                 args.duration + lead + 2.0, args.duration, args.real_time_rate,
+                                 START_LEAD_S, *options)
+        run_in_namespace(script, Path(out))
         hand = json.loads(Path(out, "fake_hand.json").read_text())
         controller = json.loads(Path(out, "hardware.json").read_text())
-    print(f"deploy loop, {args.duration:g} s at real-time rate {args.real_time_rate:g} "
+    load_after = os.getloadavg()
+    print(f"deploy loop, {args.duration:g} s at real-time rate {args.real_time_rate:g}, "
+          f"{'SCHED_FIFO ' + str(args.fifo_priority) if args.fifo_priority else 'SCHED_OTHER'}, "
+          f"load average {load_before[0]:.2f} before, {load_after[0]:.2f} after "
           f"(targets: p99 jitter <= {TARGET_P99_JITTER_MS} ms, no period over "
           f"{TARGET_MAX_PERIOD_MS} ms)")
     print(side("controller", controller))
@@ -75,6 +77,8 @@ def main() -> int:
           f"{hand['parallel_angle_deg']:.3f} deg, failed {hand['failed_criteria']}")
     if args.json:
         write_json(args.json, {"duration_s": args.duration, "real_time_rate": args.real_time_rate,
+                               "fifo_priority": args.fifo_priority,
+                               "load_average": {"before": load_before, "after": load_after},
                                "targets": {"p99_jitter_ms": TARGET_P99_JITTER_MS,
                                            "max_period_ms": TARGET_MAX_PERIOD_MS},
                                "controller": controller, "fake_hand": hand})

@@ -1,49 +1,61 @@
 """The deploy path end to end over udpm://...?ttl=0, in a network namespace this test creates
-(needs root: `unshare -n`, then loopback up and the multicast route on it; skipped elsewhere).
+(pinch_drake.hardware.netns; needs root, skipped elsewhere).
 
-`fake-hand` and `hardware` run as separate processes on the cube grasp while `lcm-logger` records
-the bus; then the hand's side of the recording is replayed with `lcm-logplayer` into a second
-`hardware` process, whose commands are compared with the recorded ones (matched by status_seq).
-Both run at --real-time-rate 0.5: this 2-core machine is shared and cannot hold the two loops at
-1 kHz of wall time (benchmarks/bench_hardware_loop.py measures that).
+`fake-hand` and `hardware` run as separate processes on two deployments: the cube grasp of the
+default hand, while `lcm-logger` records the bus, and the Shadow Modular Grasper-like hand at the
+paper's hardware gains (sim_smg_cube's hand side, hardware_smg's controller side, 10 N). The cube's
+recording is then replayed with `lcm-logplayer` into a second `hardware` process, whose commands
+are compared with the recorded ones (matched by status_seq); the SMG's equilibrium is compared
+with the in-process simulation of the same scenario. Both run at --real-time-rate 0.5: this
+2-core machine is shared and cannot hold the two loops at 1 kHz of wall time
+(benchmarks/bench_hardware_loop.py measures that).
 """
 
+import dataclasses as dc
 import json
-import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import lcm
 import numpy as np
 import pytest
 
+from pinch_drake.analysis.metrics import compute_metrics
 from pinch_drake.hardware.lcmtypes import hand_command_t
+from pinch_drake.hardware.netns import BIN, can_make_namespaces, deploy_commands, run_in_namespace
 from pinch_drake.hardware.protocol import MODE_HOLD, MODE_TORQUE
+from pinch_drake.scenario import load_scenario
+from pinch_drake.simulation import simulate
 
-BIN = Path(sys.executable).parent
 LCM_BIN = Path(lcm.__file__).parent.parent / "bin"  # the binaries, not their Python wrappers
 RATE = 0.5
-HAND_SECONDS, CONTROLLER_SECONDS = 8.0, 6.5
+LEAD_S = 1.0  # wall seconds the fake hand runs alone before the controller starts
 RAMP_TICKS = 30  # after a hold the torques ramp up again at the rate limit (<= 27 ticks)
+# Each process on a core of its own under SCHED_FIFO (root is needed for the namespace anyway):
+# under CFS, with the machine shared, each loses up to 15 % of its ticks, and a controller that
+# loses ticks integrates its rolling angles (eq. psiall) over less time than the hand moved, so it
+# settles where phi misses beta_phi by 0.6-0.75 deg (measured at load 3; criterion 0.5 deg).
+HAND_OPTIONS, CONTROLLER_OPTIONS = "--fifo-priority 10 --cpu 1", "--fifo-priority 10 --cpu 0"
 
-SCRIPT = """
-set -e
-trap 'kill $(jobs -p) 2> /dev/null || true' EXIT
-ip link set lo up
-ip route add 224.0.0.0/4 dev lo
-cd {out}
+
+@dc.dataclass(frozen=True)
+class Deployment:
+    hand: str  # the fake hand's scenario
+    controller: str  # the controller side's scenario
+    hand_seconds: float
+    controller_seconds: float
+    record: bool = False  # record the session, then replay it into a second controller
+
+
+DEPLOYMENTS = {"cube": Deployment("sim_cube", "sim_cube", 8.0, 6.5, record=True),
+               "smg": Deployment("sim_smg_cube", "hardware_smg", 6.5, 5.0)}
+SMG_IN_PROCESS_SECONDS = 4.0  # sim_smg_cube settles in 2.9 s in process
+
+RECORD = """
 {lcm_bin}/lcm-logger -q session.lcmlog & LOGGER=$!
-{bin}/pinch-drake fake-hand sim_cube --duration {hand} --real-time-rate {rate} \
-    --json fake_hand.json > fake_hand.txt 2>&1 & HAND=$!
-sleep 1
-{bin}/pinch-drake hardware sim_cube --duration {controller} --real-time-rate {rate} \
-    --json hardware.json > hardware.txt 2>&1
-wait $HAND
+{deploy}
 kill -INT $LOGGER; wait $LOGGER || true
 {lcm_bin}/lcm-logger -q replay.lcmlog & LOGGER=$!
-{bin}/pinch-drake hardware sim_cube --duration {controller} --real-time-rate {rate} \
+{bin}/pinch-drake hardware {controller} --duration {controller_seconds} --real-time-rate {rate} \
     --json replay.json > replay.txt 2>&1 & REPLAY=$!
 sleep 4
 {lcm_bin}/lcm-logplayer -e 'HAND_STATUS|TACTILE_POSE_.*' session.lcmlog
@@ -51,24 +63,29 @@ wait $REPLAY
 kill -INT $LOGGER; wait $LOGGER || true
 """
 
-
-def _can_make_namespaces() -> bool:
-    return (os.geteuid() == 0 and shutil.which("unshare") and shutil.which("ip")
-            and subprocess.run(["unshare", "-n", "true"]).returncode == 0)
-
-
-pytestmark = pytest.mark.skipif(not _can_make_namespaces(),
+pytestmark = pytest.mark.skipif(not can_make_namespaces(),
                                 reason="needs root to create a network namespace")
 
 
 @pytest.fixture(scope="module")
-def session(tmp_path_factory):
-    out = tmp_path_factory.mktemp("deploy")
-    script = SCRIPT.format(out=out, bin=BIN, lcm_bin=LCM_BIN, rate=RATE, hand=HAND_SECONDS,
-                           controller=CONTROLLER_SECONDS)
-    env = dict(os.environ, OMP_NUM_THREADS="1")
-    subprocess.run(["unshare", "-n", "bash", "-c", script], check=True, timeout=120, env=env)
-    return out
+def deployed(tmp_path_factory):
+    """deployed(name) -> the folder of that deployment's outputs, run once per module."""
+    done = {}
+
+    def run(name: str) -> Path:
+        if name not in done:
+            d = DEPLOYMENTS[name]
+            out = tmp_path_factory.mktemp(name)
+            script = deploy_commands(d.hand, d.controller, d.hand_seconds, d.controller_seconds,
+                                     RATE, LEAD_S, HAND_OPTIONS, CONTROLLER_OPTIONS)
+            if d.record:
+                script = RECORD.format(lcm_bin=LCM_BIN, bin=BIN, deploy=script, rate=RATE,
+                                       **dc.asdict(d))
+            run_in_namespace(script, out, timeout=120)
+            done[name] = out
+        return done[name]
+
+    return run
 
 
 def commands(path: Path) -> tuple[dict[int, np.ndarray], set[int]]:
@@ -91,24 +108,47 @@ def commands(path: Path) -> tuple[dict[int, np.ndarray], set[int]]:
     return out, ramping
 
 
-def test_fake_hand_and_controller_processes_reach_the_equilibrium(session):
-    hand = json.loads((session / "fake_hand.json").read_text())
-    print("fake hand:", {k: hand[k] for k in ("converged", "settle_time_s", "force_error_rel",
-                                              "parallel_angle_deg", "beta_residual_deg",
-                                              "contact_lost_at_s", "failed_criteria",
-                                              "command_counts")})
+FIGURES = ("converged", "settle_time_s", "grasp_force_N", "force_error_rel", "parallel_angle_deg",
+           "beta_residual_deg", "final_joint_speed_max", "failed_criteria")
+
+
+@pytest.mark.parametrize("name", DEPLOYMENTS)
+def test_fake_hand_and_controller_processes_reach_the_equilibrium(deployed, name):
+    out = deployed(name)
+    hand = json.loads((out / "fake_hand.json").read_text())
+    first_ok = next(e["t_s"] for e in hand["safety_events"] if e["reason"] == "ok")
+    print(f"{name} fake hand:", {k: hand[k] for k in FIGURES + ("contact_lost_at_s",
+                                                               "command_counts")},
+          f"first command obeyed at {first_ok:.3f} s")
     assert hand["converged"], hand["failed_criteria"]
     # (contact_lost_at_s may be a few ms: before the first command the hand holds its initial
     # posture with zero torque and the pressed-in tips spring off; the controller closes them.)
     assert hand["command_counts"]["accepted"] > 1000
-    controller = json.loads((session / "hardware.json").read_text())
+    controller = json.loads((out / "hardware.json").read_text())
     for key in ("rate_hz", "jitter_ms", "missed_deadlines", "safety_events"):
         assert key in controller
     assert controller["safety_events"][0]["reason"] == "ok"
     assert controller["status_counts"]["rejected"] == 0
+    assert controller["scenario"] == DEPLOYMENTS[name].controller
 
 
-def test_replayed_session_reproduces_the_command_stream(session):
+def test_smg_deploy_meets_the_criteria_the_in_process_simulation_meets(deployed):
+    """The same scenario simulated in this process (plant step 0.1 ms, no wire) and through the
+    deploy path (1 ms, over LCM, starting later from a held posture): both converged by the same
+    criteria, to the same grasp force (10 N, measured in each plant's contact results)."""
+    hand = json.loads((deployed("smg") / "fake_hand.json").read_text())
+    in_process = compute_metrics(simulate(load_scenario("sim_smg_cube"), SMG_IN_PROCESS_SECONDS,
+                                          progress=False))
+    print("smg in process:", {k: in_process[k] for k in FIGURES})
+    assert in_process["converged"] and hand["converged"]
+    assert in_process["failed_criteria"] == hand["failed_criteria"] == []
+    f_d = load_scenario("hardware_smg").controller.f_d
+    assert np.allclose(hand["grasp_force_N"], f_d, rtol=0.02)
+    assert np.allclose(in_process["grasp_force_N"], hand["grasp_force_N"], rtol=0.01)
+
+
+def test_replayed_session_reproduces_the_command_stream(deployed):
+    session = deployed("cube")
     (recorded, ramp_1), (replayed, ramp_2) = (commands(session / "session.lcmlog"),
                                               commands(session / "replay.lcmlog"))
     common = sorted(set(recorded) & set(replayed))
@@ -119,7 +159,7 @@ def test_replayed_session_reproduces_the_command_stream(session):
     scale = max(np.max(np.abs(recorded[s])) for s in common)
     print(f"replay: {len(common)} commands matched by status_seq, max |torque difference| "
           f"{difference['all']:.2e} N m; {len(steady)} outside the ramps from zero torque at the "
-          f"start and after a stale-status hold (whose timing is the machine's): {difference['steady']:.2e} N m (largest torque "
-          f"{scale:.2f} N m)")
+          f"start and after a stale-status hold (whose timing is the machine's): "
+          f"{difference['steady']:.2e} N m (largest torque {scale:.2f} N m)")
     assert len(steady) > 0.5 * len(common)
     assert difference["steady"] < 0.05 * scale

@@ -24,6 +24,10 @@ def add_commands(sub) -> None:
                             "below 1 where the machine cannot keep up, hardware/README.md)")
         p.add_argument("--hardware-config", metavar="FILE",
                        help="YAML of pinch_drake.hardware.config.HardwareConfig fields")
+        p.add_argument("--fifo-priority", type=int, metavar="N",
+                       help="run under SCHED_FIFO at priority N (1-99) with memory locked; needs "
+                            "root or CAP_SYS_NICE (hardware/README.md, \"Real time\")")
+        p.add_argument("--cpu", type=int, metavar="K", help="pin the process to CPU K")
         p.add_argument("--json", metavar="FILE", help=f"write {what} as JSON")
 
     hw = sub.add_parser("hardware", help="run the controller on the hand over LCM, in real time")
@@ -45,6 +49,7 @@ def _setup(args):
     from pydrake.lcm import DrakeLcm
 
     from pinch_drake.hardware.config import load_hardware_config
+    from pinch_drake.hardware.realtime import use_real_time_scheduling
     from pinch_drake.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -58,6 +63,7 @@ def _setup(args):
         lcm = DrakeLcm(url)
     except RuntimeError as e:
         raise UserError(f"--lcm-url {url}: {str(e).strip().splitlines()[0]}") from None
+    use_real_time_scheduling(args.fifo_priority, args.cpu)
     return scenario, config, lcm
 
 
@@ -125,13 +131,15 @@ def cmd_hardware(args) -> int:
     t, reasons = _log(diagram, context, "reason")
     _, counts = _log(diagram, context, "status_counts")
     _, torques = _log(diagram, context, "joint_torques")
+    _, rolling = _log(diagram, context, "rolling_angles")
     report = {"scenario": scenario.name, "lcm_url": lcm.get_lcm_url(),
               "real_time_rate": args.real_time_rate, **timing.summary(),
               "safety_events": reason_events(t, reasons[0]),
               "status_counts": dict(zip(("accepted", "rejected", "out_of_order"),
                                         counts[:, -1].astype(int).tolist())),
               "ticks_in_safe_mode": int(np.sum(reasons[0] != 0)),
-              "controller_torque_max_Nm": float(np.max(np.abs(torques)))}
+              "controller_torque_max_Nm": float(np.max(np.abs(torques))),
+              "final_rolling_angles_deg": np.degrees(rolling[:, -1]).tolist()}
     print(hardware_summary(report))
     if args.json:
         write_json(args.json, report)
@@ -158,7 +166,7 @@ def cmd_fake_hand(args) -> int:
 
     from pinch_drake.analysis.metrics import compute_metrics
     from pinch_drake.cli import _summary
-    from pinch_drake.hardware.fake_hand import build_fake_hand, fake_hand_scenario
+    from pinch_drake.hardware.fake_hand import build_fake_hand, fake_hand_scenario, reserve_logs
     from pinch_drake.hardware.realtime import run_real_time
     from pinch_drake.scenario import perturbed
     from pinch_drake.simulation import set_initial_conditions
@@ -168,6 +176,7 @@ def cmd_fake_hand(args) -> int:
     diagram = build_fake_hand(scenario, lcm, config)
     simulator = Simulator(diagram)
     set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
+    reserve_logs(diagram, simulator.get_mutable_context(), args.duration)
     stop = _stop_on_signals()
     simulator.Initialize()
     start = time.perf_counter()
@@ -181,6 +190,7 @@ def cmd_fake_hand(args) -> int:
               "safety_events": reason_events(t, log.signals["driver"][2]),
               "command_counts": dict(zip(("accepted", "invalid", "guard_time", "out_of_order"),
                                          counts)),
+              "final_rolling_angles_deg": np.degrees(log.signals["rolling_angles"][:, -1]).tolist(),
               "plant_time_step_s": scenario.plant.time_step,
               "real_time_rate": args.real_time_rate}
     print(_summary(metrics))
@@ -195,7 +205,7 @@ def cmd_fake_hand(args) -> int:
 
 def fake_hand_log(diagram, context, scenario, wall_time_s: float):
     """The fake hand's loggers as a SimulationLog (the shape analysis.metrics reads)."""
-    from pinch_drake.hardware.fake_hand import FAKE_HAND_LOGGED
+    from pinch_drake.hardware.fake_hand import FAKE_HAND_LOGGED, observed_rolling_angles
     from pinch_drake.simulation import SimulationLog
     from pinch_drake.station.sim import analysis_plant
 
@@ -205,6 +215,8 @@ def fake_hand_log(diagram, context, scenario, wall_time_s: float):
     plant, _ = analysis_plant(scenario)
     v0 = plant.num_positions() + plant.GetBodyByName("object").floating_velocities_start_in_v()
     signals["object_velocity"] = signals["plant_state"][v0:v0 + 6]
+    signals["rolling_angles"] = observed_rolling_angles(
+        scenario, t, signals["finger_state"], signals["contact_frames"], signals["command_mode"][0])
     return SimulationLog(scenario, t, signals, wall_time_s)
 
 

@@ -3,12 +3,17 @@
 A HandDriver obeys the commands on the wire as the hand's firmware would; statuses and the tactile
 poses (from the station's ground truth, tactile_frames.TactilePoseFromTruth) go out every control
 period. The plant steps at ``fake_hand_time_step`` (1 ms by default, so that it keeps up with the
-wall clock; hardware/README.md, "Real time").
+wall clock; hardware/README.md, "Real time"). The loop does only what a hand does; the rolling
+angles that the equilibrium's beta residuals need are integrated from its log after the run
+(observed_rolling_angles).
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses as dc
+
+import numpy as np
 
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -20,7 +25,7 @@ from pinch_drake.diagram import LOGGED
 from pinch_drake.hand import make_finger_plant, scenario_hand
 from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.lcmtypes import estop_t, hand_command_t, hand_status_t, tactile_pose_t
-from pinch_drake.hardware.protocol import Reason
+from pinch_drake.hardware.protocol import MODE_HOLD, MODE_TORQUE, Reason
 from pinch_drake.hardware.safety import HandDriver, joint_limits
 from pinch_drake.hardware.tactile_frames import TactilePoseFromTruth
 from pinch_drake.hardware.translators import (EstopReceiver, HandCommandReceiver,
@@ -29,12 +34,14 @@ from pinch_drake.scenario import Scenario
 from pinch_drake.station import make_station
 from pinch_drake.station.hardware import SENSOR_IDS, joint_names
 
-# Logged signals: diagram.LOGGED's, so that analysis.metrics works on the fake hand's log as on
-# a simulation's, with the torques the driver applied and its own state.
+# Logged signals: the station's of diagram.LOGGED, so that analysis.metrics works on the fake
+# hand's log as on a simulation's, with the torques the driver applied and its own state
+# (rolling_angles: observed_rolling_angles, after the run).
 FAKE_HAND_LOGGED = {
-    **LOGGED,
+    **{name: source for name, source in LOGGED.items() if source[0] == "station"},
     "joint_torques": ("driver", "torque"),
     "driver": ("driver", "driver"),
+    "command_mode": ("driver", "command_mode"),
     "driver_counts": ("driver", "counts"),
 }
 
@@ -48,12 +55,8 @@ def fake_hand_scenario(scenario: Scenario, config: HardwareConfig) -> Scenario:
 
 def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
                     log_period: float = 0.002) -> Diagram:
-    """Sim station + HandDriver + translators on ``lcm``; logged as ``log.<name>``.
-
-    ``controller`` is a PinchController whose torques go nowhere: it integrates the rolling angles
-    (eq. psiall) from the station's truth, as the deployed controller does from its measurements,
-    so that the beta residuals of the equilibrium can be evaluated on the hand's side.
-    """
+    """Sim station + HandDriver + translators on ``lcm``; logged as ``log.<name>`` for each entry
+    of FAKE_HAND_LOGGED, every ``log_period`` s."""
     period = scenario.controller.control_period
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, "sim"))
@@ -100,14 +103,45 @@ def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
             channel, lcm_type, lcm, publish_period=every))
         builder.Connect(system.get_output_port(), publisher.get_input_port())
 
-    observer = builder.AddNamedSystem("controller", PinchController(scenario.controller, hand))
-    builder.Connect(state, observer.GetInputPort("finger_state"))
-    builder.Connect(station.GetOutputPort("contact_truth.contact_frames"),
-                    observer.GetInputPort("contact_frames"))
-    systems = {"station": station, "controller": observer, "driver": driver}
+    systems = {"station": station, "driver": driver}
     for name, (system, port) in FAKE_HAND_LOGGED.items():
         logger = LogVectorOutput(systems[system].GetOutputPort(port), builder, log_period)
         logger.set_name(f"log.{name}")
     diagram = builder.Build()
     diagram.set_name("fake_hand")
     return diagram
+
+
+def reserve_logs(diagram: Diagram, context, seconds: float, log_period: float = 0.002) -> None:
+    """Preallocates ``seconds`` of every log, so that none grows in the loop (a growing log is
+    copied whole: a pause of milliseconds once the log is long)."""
+    for name in FAKE_HAND_LOGGED:
+        diagram.GetSubsystemByName(f"log.{name}").FindMutableLog(context).Reserve(
+            int(seconds / log_period) + 2)
+
+
+def observed_rolling_angles(scenario: Scenario, t: np.ndarray, finger_state: np.ndarray,
+                            contact_frames: np.ndarray, command_mode: np.ndarray) -> np.ndarray:
+    """The rolling angles [phi1, phi2, psi1, psi2] x samples (eq. psiall) of the hand's own motion,
+    as the deployed controller integrates them from its measurements: a PinchController's
+    discrete update at the log period, fed the logged finger state and true contact frames.
+
+    Like the controller's, they are zero until the hand obeys its commands and while they are
+    position commands (a grasp's closing, when GraspPhaseLogic disables the controller), i.e.
+    they integrate while the newest accepted command is in torque mode or a hold of the guard.
+    """
+    period = float(np.median(np.diff(t)))
+    controller = PinchController(dc.replace(scenario.controller, control_period=period),
+                                 scenario_hand(scenario))
+    context = controller.CreateDefaultContext()
+    ports = [controller.GetInputPort(name)
+             for name in ("finger_state", "contact_frames", "enabled")]
+    integrating = np.isin(command_mode, (MODE_TORQUE, MODE_HOLD)).astype(float)
+    angles = np.empty((4, t.size))
+    for k in range(t.size):
+        angles[:, k] = context.get_discrete_state_vector().value()
+        for port, value in zip(ports, (finger_state[:, k], contact_frames[:, k],
+                                       integrating[k:k + 1])):
+            port.FixValue(context, value)
+        context.SetDiscreteState(controller.EvalUniquePeriodicDiscreteUpdate(context).value())
+    return angles

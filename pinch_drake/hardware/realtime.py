@@ -1,21 +1,74 @@
-"""Paces a Simulator against the wall clock, one control period per tick, and times the ticks."""
+"""Paces a Simulator against the wall clock, one control period per tick, and times the ticks;
+optionally under SCHED_FIFO on a pinned CPU with its memory locked (hardware/README.md, "Real
+time")."""
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses as dc
 import gc
+import os
 import time
 
 import numpy as np
 
-SPIN = 0.0003  # s: sleep until this close to a tick, then spin (sleep overshoots by ~0.1 ms)
+from pinch_drake.output import UserError
+
+SPIN = 0.0003  # s: sleep until this close to a tick, then spin (wake-up latency p99 0.1-0.2 ms
+#                 under SCHED_FIFO on this machine, a few ms without)
+_TIMER_ABSTIME = 1
+_MCL_CURRENT, _MCL_FUTURE = 1, 2
+_libc = ctypes.CDLL(None, use_errno=True)
+
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+
+def sleep_until(deadline: float) -> None:
+    """Sleeps until time.monotonic() reaches ``deadline`` [s]: clock_nanosleep on CLOCK_MONOTONIC
+    (the clock of time.monotonic) with an absolute deadline, so no relative delay is computed and
+    an interrupted sleep resumes towards the same instant."""
+    seconds = int(deadline)
+    request = _Timespec(seconds, int((deadline - seconds) * 1e9))
+    while _libc.clock_nanosleep(time.CLOCK_MONOTONIC, _TIMER_ABSTIME, ctypes.byref(request),
+                                None) == 4:  # EINTR
+        pass
+
+
+def use_real_time_scheduling(fifo_priority: int | None, cpu: int | None) -> None:
+    """Opt-in (``--fifo-priority``, ``--cpu``): pins this process to ``cpu`` and runs its thread
+    under SCHED_FIFO at ``fifo_priority`` with all its memory locked (no page faults in the
+    loop). Raises UserError naming the flag when the OS refuses (SCHED_FIFO and mlockall need
+    root or CAP_SYS_NICE / CAP_IPC_LOCK)."""
+    if cpu is not None:
+        try:
+            os.sched_setaffinity(0, {cpu})
+        except (OSError, ValueError) as e:
+            raise UserError(f"--cpu {cpu}: cannot pin to it ({e}); this machine has CPUs "
+                            f"{sorted(os.sched_getaffinity(0))}") from None
+    if fifo_priority is None:
+        return
+    low, high = (os.sched_get_priority_min(os.SCHED_FIFO),
+                 os.sched_get_priority_max(os.SCHED_FIFO))
+    if not low <= fifo_priority <= high:
+        raise UserError(f"--fifo-priority: must be in {low}..{high}, got {fifo_priority}")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo_priority))
+    except PermissionError:
+        raise UserError("--fifo-priority: SCHED_FIFO not permitted (run as root or grant "
+                        "CAP_SYS_NICE, e.g. an rtprio limit in /etc/security/limits.conf)") from None
+    if _libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) != 0:
+        raise UserError(f"--fifo-priority: mlockall failed ({os.strerror(ctypes.get_errno())}); "
+                        f"raise the memlock limit (ulimit -l) or grant CAP_IPC_LOCK")
 
 
 @dc.dataclass
 class LoopTiming:
     """Tick start times [s, monotonic wall clock], how long each tick's work took (wall and this
     thread's CPU time: their difference is time the machine gave to others); ``period``
-    is the nominal wall-clock period (the control period / the real-time rate)."""
+    is the nominal wall-clock period (the control period / the real-time rate); ``scheduling``
+    what the OS says the loop ran under (current_scheduling)."""
 
     period: float
     dues: np.ndarray
@@ -23,6 +76,7 @@ class LoopTiming:
     work: np.ndarray
     cpu: np.ndarray
     skipped: int
+    scheduling: dict
 
     def summary(self) -> dict:
         """``rate_hz``, ``jitter_ms`` {p50, p99, max} of |period - nominal|, ``missed_deadlines``
@@ -45,7 +99,16 @@ class LoopTiming:
                         "max": float(self.work.max() * 1e3)},
             "cpu_ms": {"p50": float(np.percentile(self.cpu, 50) * 1e3),
                        "p99": float(np.percentile(self.cpu, 99) * 1e3)},
+            "scheduling": self.scheduling,
         }
+
+
+def current_scheduling() -> dict:
+    """This thread's policy (``fifo`` or ``other``), priority and the CPUs it may run on."""
+    policy = os.sched_getscheduler(0)
+    return {"policy": "fifo" if policy == os.SCHED_FIFO else "other",
+            "priority": os.sched_getparam(0).sched_priority,
+            "cpus": sorted(os.sched_getaffinity(0))}
 
 
 def run_real_time(simulator, period: float, duration: float, rate: float = 1.0,
@@ -69,9 +132,7 @@ def run_real_time(simulator, period: float, duration: float, rate: float = 1.0,
         k, i, skipped = 1, 0, 0
         while k <= n and not should_stop():
             due = t0 + k * wall_period
-            delay = due - time.monotonic() - SPIN
-            if delay > 0:
-                time.sleep(delay)
+            sleep_until(due - SPIN)
             while time.monotonic() < due:
                 pass
             start, cpu_start = time.monotonic(), time.thread_time()
@@ -87,4 +148,5 @@ def run_real_time(simulator, period: float, duration: float, rate: float = 1.0,
     finally:
         gc.enable()
 
-    return LoopTiming(wall_period, dues[:i], starts[:i], work[:i], cpu[:i], skipped)
+    return LoopTiming(wall_period, dues[:i], starts[:i], work[:i], cpu[:i], skipped,
+                      current_scheduling())

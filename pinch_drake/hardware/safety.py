@@ -217,7 +217,8 @@ class HandDriver(LeafSystem):
     Inputs ``command_header`` [present, valid, seq, status_seq, mode], ``command_position``,
     ``command_torque`` (HandCommandReceiver), ``state_measured`` [q; v] and ``estop``. Outputs
     ``torque`` (to the joints), ``driver`` [mode, last accepted command seq, reason]
-    (HandStatusSender) and ``counts`` [accepted, invalid, guard time, out of order].
+    (HandStatusSender), ``command_mode`` (the newest accepted command's mode; MODE_NONE before
+    the first) and ``counts`` [accepted, invalid, guard time, out of order].
 
     A new command (seq changed) is rejected when invalid, when it refers to a status this driver
     never sent, when it arrives within ``command_guard_time`` of the first status (t = 0), or when
@@ -252,7 +253,8 @@ class HandDriver(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         H = self._HEAD
         for name, size, part in (("torque", n, slice(H + 3 * n, H + 4 * n)),
-                                 ("driver", 3, [1, 3, 0]), ("counts", 4, slice(6, 10))):
+                                 ("driver", 3, [1, 3, 0]), ("command_mode", 1, [2]),
+                                 ("counts", 4, slice(6, 10))):
             self.DeclareVectorOutputPort(
                 name, size, lambda c, o, part=part: o.SetFromVector(
                     c.get_discrete_state(self._xd).value()[part]), {self.xd_ticket()})
