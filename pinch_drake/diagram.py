@@ -101,26 +101,29 @@ def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Me
 
 
 def add_grasp_phases(builder: DiagramBuilder, scenario: Scenario, station,
-                     controller) -> GraspPhaseLogic:
-    """GraspPhaseLogic between the contact flags (the tactile estimators' ``contact`` outputs, or
-    the station's ground truth through TruthContactFlags) and the station's mode inputs and the
-    controller's ``enabled``."""
+                     controller, contact=None) -> GraspPhaseLogic:
+    """GraspPhaseLogic between the contact flags and the station's mode inputs and the
+    controller's ``enabled``. ``contact``: the flags' output port [c1, c2]; by default the tactile
+    estimators' ``contact`` outputs, or the station's ground truth through TruthContactFlags (the
+    hardware controller passes those of the tactile poses on the wire)."""
     if not station.HasInputPort("fingers.mode"):
         raise ScenarioError(f"{scenario.name}: phases: this station has no position mode (use "
                             f"the sim or hardware station)")
     logic = builder.AddNamedSystem("phase_logic", GraspPhaseLogic(
         scenario.phases, scenario.controller.control_period, scenario.initial.q))
-    if scenario.contact_frames == "tactile":
+    if contact is None and scenario.contact_frames == "tactile":
         flags = builder.AddNamedSystem("contact_flags", Multiplexer(2))
         for i in range(2):
             builder.Connect(builder.GetSubsystemByName(f"tactile_estimator{i + 1}")
                             .GetOutputPort("contact"), flags.get_input_port(i))
-    else:
+        contact = flags.get_output_port()
+    elif contact is None:
         flags = builder.AddNamedSystem("contact_flags", TruthContactFlags())
         for name in ("signed_distance", "contact_forces"):
             builder.Connect(station.GetOutputPort(f"contact_truth.{name}"),
                             flags.GetInputPort(name))
-    builder.Connect(flags.get_output_port(), logic.GetInputPort("contact"))
+        contact = flags.get_output_port()
+    builder.Connect(contact, logic.GetInputPort("contact"))
     builder.Connect(station.GetOutputPort("fingers.state_measured"),
                     logic.GetInputPort("finger_state"))
     for port in ("mode", "position_commanded"):
