@@ -10,7 +10,7 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from pinch_drake.hardware.config import HardwareConfig
-from pinch_drake.hardware.controller import build_hardware_controller
+from pinch_drake.hardware.controller import build_hardware_controller, start_from_status
 from pinch_drake.hardware.fake_hand import build_fake_hand, fake_hand_scenario
 from pinch_drake.hardware.lcmtypes import hand_command_t, hand_status_t
 from pinch_drake.scenario import load_scenario
@@ -19,8 +19,9 @@ from pinch_drake.simulation import set_initial_conditions
 
 class LockstepPeer:
     """``step()`` advances the hand, relays its messages through ``to_controller``, advances the
-    controller (once it is started, i.e. after the first status it received), and relays its
-    commands through ``to_hand``. Each filter maps (channel, bytes) -> list of (channel, bytes)."""
+    controller (once it is started, i.e. after the first status it received, from which it
+    starts as `pinch-drake hardware` does), and relays its commands through ``to_hand``. Each
+    filter maps (channel, bytes) -> list of (channel, bytes)."""
 
     def __init__(self, scenario_name: str = "sim_cube", config: HardwareConfig | None = None):
         self.config = config or HardwareConfig()
@@ -38,6 +39,7 @@ class LockstepPeer:
         self.to_controller = lambda channel, data: [(channel, data)]
         self.to_hand = lambda channel, data: [(channel, data)]
         self.hand_alive = True
+        self.first_status: hand_status_t | None = None  # the first the controller received
         self.commands: list[hand_command_t] = []   # everything the controller published
         self.delivered_status_ticks: list[int] = []  # the controller tick that first sees each
         self._outbox_hand, self._outbox_controller = [], []
@@ -61,7 +63,11 @@ class LockstepPeer:
                 self.controller_lcm.Publish(ch, d)
                 if ch == self.config.status_channel:
                     self.delivered_status_ticks.append(self.controller_ticks + 1)
+                    if self.first_status is None:
+                        self.first_status = hand_status_t.decode(d)
         if self.controller_ticks < 0 and self.delivered_status_ticks:
+            start_from_status(self.controller, self.controller_sim.get_mutable_context(),
+                              self.first_status)
             self.controller_sim.Initialize()
             self.controller_ticks = 0
         if self.controller_ticks >= 0:

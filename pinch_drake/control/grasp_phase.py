@@ -101,6 +101,11 @@ class GraspPhaseLogic(LeafSystem):
                     s[_LOSSES] += 1
         discrete_state.set_value(self._xd, s)
 
+    def set_start_position(self, context, q) -> None:
+        """The closing's position command starts from ``q`` instead of ``start_q`` (on hardware,
+        where the hand's first status says the joints are)."""
+        context.get_mutable_discrete_state(self._xd).get_mutable_value()[_HEAD:] = q
+
     def _q(self, context) -> np.ndarray:
         return self._state.Eval(context)[:self._n]
 

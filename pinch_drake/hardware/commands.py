@@ -88,29 +88,31 @@ def reason_events(t: np.ndarray, reasons: np.ndarray) -> list[dict]:
     return [{"t_s": float(t[k]), "reason": Reason(int(reasons[k])).label} for k in changes]
 
 
-def wait_for_status(lcm, channel: str, names, timeout: float) -> bool:
-    """Handles LCM until a valid hand_status_t arrives on ``channel``; False after ``timeout``."""
+def wait_for_status(lcm, channel: str, names, timeout: float):
+    """Handles LCM until a valid hand_status_t arrives on ``channel``: returns it, or None after
+    ``timeout`` s."""
     from pinch_drake.hardware.lcmtypes import hand_status_t
     from pinch_drake.hardware.translators import status_problem
 
     seen = []
 
     def handle(data):
-        if status_problem(hand_status_t.decode(data), names) is None:
-            seen.append(True)
+        msg = hand_status_t.decode(data)
+        if not seen and status_problem(msg, names) is None:
+            seen.append(msg)
 
     lcm.Subscribe(channel, handle)
     deadline = time.monotonic() + timeout
     while not seen and time.monotonic() < deadline:
         lcm.HandleSubscriptions(10)
-    return bool(seen)
+    return seen[0] if seen else None
 
 
 def cmd_hardware(args) -> int:
     from pydrake.systems.analysis import Simulator
 
     from pinch_drake.hand import make_finger_plant, scenario_hand
-    from pinch_drake.hardware.controller import build_hardware_controller
+    from pinch_drake.hardware.controller import build_hardware_controller, start_from_status
     from pinch_drake.hardware.realtime import run_real_time
     from pinch_drake.station.hardware import joint_names
 
@@ -119,11 +121,13 @@ def cmd_hardware(args) -> int:
     simulator = Simulator(diagram)
     stop = _stop_on_signals()
     names = joint_names(*make_finger_plant(scenario_hand(scenario)))
-    if not wait_for_status(lcm, config.status_channel, names, FIRST_STATUS_TIMEOUT):
+    first = wait_for_status(lcm, config.status_channel, names, FIRST_STATUS_TIMEOUT)
+    if first is None:
         print(f"pinch-drake: no valid hand status on {config.status_channel} "
               f"({lcm.get_lcm_url()}) within {FIRST_STATUS_TIMEOUT:g} s; nothing was commanded",
               file=sys.stderr)
         return EXIT_FAILED
+    start_from_status(diagram, simulator.get_mutable_context(), first)
     simulator.Initialize()
     timing = run_real_time(simulator, scenario.controller.control_period, args.duration,
                            args.real_time_rate, should_stop=lambda: bool(stop))

@@ -1,4 +1,5 @@
-"""The controller side deployed to the hand: the hardware station, tactile frames, PinchController."""
+"""The controller side deployed to the hand: the hardware station, tactile frames, PinchController,
+and for a scenario with ``phases`` the grasp's GraspPhaseLogic on the tactile contact flags."""
 
 from __future__ import annotations
 
@@ -7,8 +8,10 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from pinch_drake.control import PinchController
+from pinch_drake.diagram import add_grasp_phases
 from pinch_drake.hand import scenario_hand
 from pinch_drake.hardware.config import HardwareConfig
+from pinch_drake.hardware.lcmtypes import hand_status_t
 from pinch_drake.hardware.tactile_frames import TactileContactFrames
 from pinch_drake.scenario import Scenario
 from pinch_drake.station import make_station
@@ -27,7 +30,10 @@ CONTROLLER_LOGGED = {
 def build_hardware_controller(scenario: Scenario, lcm: DrakeLcm,
                               config: HardwareConfig) -> Diagram:
     """make_station(scenario, "hardware") + TactileContactFrames + PinchController, logged as
-    ``log.<name>`` for each entry of CONTROLLER_LOGGED."""
+    ``log.<name>`` for each entry of CONTROLLER_LOGGED. With ``scenario.phases``, GraspPhaseLogic
+    (as in simulation) drives the station's ``fingers.mode`` and ``fingers.position_commanded``
+    and the controller's ``enabled`` from the contact flags of the tactile poses on the wire; its
+    ``phase`` is logged as ``log.phase``."""
     hand = scenario_hand(scenario)
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, "hardware", lcm=lcm, config=config))
@@ -42,10 +48,24 @@ def build_hardware_controller(scenario: Scenario, lcm: DrakeLcm,
     builder.Connect(controller.GetOutputPort("joint_torques"),
                     station.GetInputPort("fingers.torque_commanded"))
     systems = {"station": station, "controller": controller}
-    for name, (system, port) in CONTROLLER_LOGGED.items():
+    logged = dict(CONTROLLER_LOGGED)
+    if scenario.phases is not None:
+        systems["phase_logic"] = add_grasp_phases(builder, scenario, station, controller,
+                                                  frames.GetOutputPort("contact"))
+        logged["phase"] = ("phase_logic", "phase")
+    for name, (system, port) in logged.items():
         logger = LogVectorOutput(systems[system].GetOutputPort(port), builder,
                                  scenario.controller.control_period)
         logger.set_name(f"log.{name}")
     diagram = builder.Build()
     diagram.set_name("hardware_controller")
     return diagram
+
+
+def start_from_status(diagram: Diagram, context, status: hand_status_t) -> None:
+    """Before the first tick: a grasp's closing starts from the joint positions of the hand's
+    first status (the scenario's ``initial.q`` is where simulation puts the fingers; the hand
+    may be elsewhere, and a position command that starts elsewhere jumps)."""
+    if diagram.HasSubsystemNamed("phase_logic"):
+        logic = diagram.GetSubsystemByName("phase_logic")
+        logic.set_start_position(logic.GetMyMutableContextFromRoot(context), status.position)
