@@ -15,6 +15,7 @@ from pinch_drake.control.grasp_phase import GraspPhaseLogic, TruthContactFlags
 from pinch_drake.hand import scenario_hand
 from pinch_drake.scenario import Scenario, ScenarioError
 from pinch_drake.station import make_station
+from pinch_drake.station.disturbance import add_force_pulses
 
 # Logged signals: logger name -> (subsystem, output port).
 LOGGED = {
@@ -40,7 +41,9 @@ def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Me
     ``log.measured_frames``; with ``contact_frames: tactile`` the controller's frames come from
     the tactile estimators and are logged as ``log.measured_frames`` too; with ``meter``, a
     DissipationMeter is logged as ``log.energy``; with ``scenario.phases``, GraspPhaseLogic drives
-    the station's mode and the controller's ``enabled`` and its ``phase`` is logged as ``log.phase``.
+    the station's mode and the controller's ``enabled`` and its ``phase`` is logged as ``log.phase``;
+    with ``scenario.perturbation``, ForcePulses push on the fingers through the sim station's
+    ``disturbance.applied_spatial_force`` and their total force is logged as ``log.disturbance``.
     ``controller`` replaces the scenario's PinchController (tests use it to break eq. control).
     """
     builder = DiagramBuilder()
@@ -51,6 +54,8 @@ def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Me
                     controller.GetInputPort("finger_state"))
     frames = station.GetOutputPort("contact_truth.contact_frames")
     logged = dict(LOGGED)
+    if station.HasOutputPort("contact_truth.contact_normal_forces"):  # the sim station's
+        logged["contact_normal_forces"] = ("station", "contact_truth.contact_normal_forces")
     systems = {"station": station, "controller": controller}
     if scenario.contact_frames == "tactile":
         from pinch_drake.tactile.systems import add_tactile_contact_frames
@@ -70,6 +75,9 @@ def build_closed_loop(scenario: Scenario, station_kind: str = "sim", meshcat: Me
     if scenario.phases is not None:
         systems["phase_logic"] = add_grasp_phases(builder, scenario, station, controller)
         logged["phase"] = ("phase_logic", "phase")
+    if scenario.perturbation is not None and scenario.perturbation.pulses:
+        systems["force_pulses"] = add_force_pulses(builder, station, scenario)
+        logged["disturbance"] = ("force_pulses", "force")
     torques = controller.GetOutputPort("joint_torques")
     period = scenario.controller.control_period
     if period > 0 and not np.isclose(period, scenario.plant.time_step):

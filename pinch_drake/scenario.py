@@ -32,11 +32,22 @@ class ObjectConfig:
     """The grasped object, placed in the hand base frame: one of the paper's three (Fig. sys00),
     the bundled ellipsoid or cylinder, or the path of an SDF file (relative to the scenario file)
     with one link named ``object``, its frame at the centre of mass, and one convex collision
-    geometry."""
+    geometry.
+
+    By default the object is rigid and weighs what its file says. ``mass`` [kg] makes it a denser
+    copy of the same shape (mass and inertia scaled alike; at least the file's mass);
+    ``point_stiffness`` [N/m] (point contact) and ``hydroelastic_modulus`` [Pa] (hydroelastic
+    contact, ``plant.contact_model``) make its surface compliant, like a foam or a thin cardboard
+    wall, with Hunt-Crossley ``dissipation`` [s/m] (default ``contact.dissipation``).
+    """
 
     shape: str = "cube"
     position: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
     rpy_deg: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    mass: typing.Optional[float] = None
+    point_stiffness: typing.Optional[float] = None
+    hydroelastic_modulus: typing.Optional[float] = None
+    dissipation: typing.Optional[float] = None
 
 
 @dc.dataclass
@@ -140,6 +151,31 @@ class PhasesConfig:
 
 
 @dc.dataclass
+class PulseConfig:
+    """One push on a finger (Fig. perturbation; sim station only): a constant force of
+    ``magnitude`` [N] along ``direction`` (hand frame, normalised) on the link ``body`` of finger
+    ``finger`` (1 or 2; "" is the hand's tip link), at the link's frame origin, from ``start`` [s]
+    for ``duration`` [s], on the 1 ms grid of station.disturbance.PULSE_PERIOD."""
+
+    start: float = 0.0
+    magnitude: float = 1.0
+    duration: float = 0.1
+    direction: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0, -1.0])
+    finger: int = 2
+    body: str = ""
+
+
+@dc.dataclass
+class PerturbationConfig:
+    """External force ``pulses`` during a run, in time order and not overlapping, and how soon
+    after each pulse's end the joint speeds must be back below ``convergence.joint_speed``
+    (``recovery_timeout`` [s]) for the grasp to count as recovered."""
+
+    pulses: typing.List[PulseConfig] = dc.field(default_factory=list)
+    recovery_timeout: float = 5.0
+
+
+@dc.dataclass
 class Scenario:
     """One runnable diagram. The plant steps at 0.1 ms while the controller runs at 1 kHz: Drake's
     SAP-family solvers regularise friction so that a stuck contact creeps at a speed proportional
@@ -159,6 +195,9 @@ class Scenario:
     convergence: ConvergenceCriteria = dc.field(default_factory=ConvergenceCriteria)
     duration: float = 30.0
     gravity: bool = False
+    # With gravity, whether it pulls on the fingers' links too; false: the hand's own driver
+    # carries their weight (eq. sys1 has no gravity term) and only the object's weight is felt.
+    gravity_on_fingers: bool = True
     seed: int = 0
     # The hand (pinch_drake.hand.HANDS) and, for a hand of more than two fingers, which two pinch
     # (finger 1 first; default the hand's own choice).
@@ -171,6 +210,8 @@ class Scenario:
     # A grasp that starts open and closes (PhasesConfig); None: the run starts in contact, in
     # torque mode.
     phases: typing.Optional[PhasesConfig] = None
+    # External force pulses on the fingers (PerturbationConfig; sim station only); None: none.
+    perturbation: typing.Optional[PerturbationConfig] = None
 
 
 def load_scenario(path_or_name) -> Scenario:
@@ -310,6 +351,36 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
                   f"must be > 0, got {getattr(g, field)}")
         check(math.isfinite(g.position_kd) and g.position_kd >= 0, "phases.position_kd",
               f"must be >= 0, got {g.position_kd}")
+    o = scenario.object
+    check(o.mass is None or _finite_positive(o.mass), "object.mass", f"must be > 0 kg, got {o.mass}")
+    for field in ("point_stiffness", "hydroelastic_modulus"):
+        value = getattr(o, field)
+        check(value is None or _finite_positive(value), f"object.{field}",
+              f"must be > 0, got {value}")
+    check(o.dissipation is None or (math.isfinite(o.dissipation) and o.dissipation >= 0),
+          "object.dissipation", f"damping must be >= 0, got {o.dissipation}")
+    if scenario.perturbation is not None:
+        _validate_perturbation(scenario.perturbation, check)
+
+
+def _validate_perturbation(u: PerturbationConfig, check) -> None:
+    check(_finite_positive(u.recovery_timeout), "perturbation.recovery_timeout",
+          f"must be > 0 s, got {u.recovery_timeout}")
+    end = 0.0
+    for k, pulse in enumerate(u.pulses):
+        field = f"perturbation.pulses[{k}]"
+        check(math.isfinite(pulse.start) and pulse.start >= end, f"{field}.start",
+              f"must be >= {end:g} s (pulses in time order, after the previous one's end), got "
+              f"{pulse.start}")
+        check(_finite_positive(pulse.duration), f"{field}.duration",
+              f"must be > 0 s, got {pulse.duration}")
+        check(math.isfinite(pulse.magnitude) and pulse.magnitude >= 0, f"{field}.magnitude",
+              f"must be >= 0 N, got {pulse.magnitude}")
+        check(len(pulse.direction) == 3 and all(math.isfinite(x) for x in pulse.direction)
+              and any(pulse.direction), f"{field}.direction",
+              f"needs 3 finite numbers, not all zero, got {pulse.direction}")
+        check(pulse.finger in (1, 2), f"{field}.finger", f"must be 1 or 2, got {pulse.finger}")
+        end = pulse.start + pulse.duration
 
 
 def perturbed(scenario: Scenario) -> Scenario:

@@ -23,7 +23,8 @@ class ContactTruth(LeafSystem):
     centre into the object; ``contact_forces`` [f_1; f_2], the total force each tip applies to the
     object; ``contact_points`` [c_1; c_2], the force-weighted centroid of each tip's contact
     patches (the closest point on the object when a tip is not touching); ``signed_distance``
-    [d_1, d_2]. ``finger_y``: each finger's base y axis in the hand frame (hand.Hand.finger_y),
+    [d_1, d_2]; ``contact_normal_forces`` [f_n1, f_n2], the part of each tip's force along the
+    contact normals of the contact results themselves (the rest of ``contact_forces`` is friction). ``finger_y``: each finger's base y axis in the hand frame (hand.Hand.finger_y),
     from which t_y is projected.
     """
 
@@ -48,6 +49,7 @@ class ContactTruth(LeafSystem):
         self.DeclareVectorOutputPort("signed_distance", 2, self._calc_distance, closest)
         self.DeclareVectorOutputPort("contact_forces", 6, self._calc_forces, patches)
         self.DeclareVectorOutputPort("contact_points", 6, self._calc_points, closest | patches)
+        self.DeclareVectorOutputPort("contact_normal_forces", 2, self._calc_normal_forces, patches)
 
     def _calc_closest(self, context, value) -> None:
         """Per tip: (n_z, signed distance, closest point on the object in the hand frame)."""
@@ -66,14 +68,18 @@ class ContactTruth(LeafSystem):
         value.set_value(tuple(out))
 
     def _calc_patches(self, context, value) -> None:
-        """Per tip: (total force on the object, force-weighted sum of points, force weight)."""
+        """Per tip: (total force on the object, force-weighted sum of points, force weight,
+        normal force)."""
         results = self._results.Eval(context)
         finger_of = {tip: i for i, tip in enumerate(self._tips)}
         force = [np.zeros(3), np.zeros(3)]
         point_sum = [np.zeros(3), np.zeros(3)]
         weight = [0.0, 0.0]
+        normal = [0.0, 0.0]
 
-        def add(id_on, id_other, f_on_body, point):
+        def add(id_on, id_other, f_on_body, point, n_on_body):
+            """f_on_body acts on the body of geometry id_on, pushed along the unit normal
+            n_on_body."""
             if self._object not in (id_on, id_other):
                 return
             tip = id_other if id_on == self._object else id_on
@@ -82,6 +88,7 @@ class ContactTruth(LeafSystem):
             i = finger_of[tip]
             f = f_on_body if id_on == self._object else -f_on_body
             w = np.linalg.norm(f)
+            normal[i] += f_on_body @ n_on_body
             force[i] += f
             point_sum[i] += w * point
             weight[i] += w
@@ -89,14 +96,17 @@ class ContactTruth(LeafSystem):
         for k in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(k)
             surface = info.contact_surface()
-            # F_Ac_W acts on the body of geometry M, at the centroid of the contact surface.
-            add(surface.id_M(), surface.id_N(), info.F_Ac_W().translational(), surface.centroid())
+            # F_Ac_W acts on the body of geometry M, at the centroid of the contact surface;
+            # the face normals point out of N into M.
+            n = sum(surface.area(f) * surface.face_normal(f) for f in range(surface.num_faces()))
+            add(surface.id_M(), surface.id_N(), info.F_Ac_W().translational(), surface.centroid(),
+                n / np.linalg.norm(n))
         for k in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(k)
             pair = info.point_pair()
-            # contact_force() acts on the body of geometry B.
-            add(pair.id_B, pair.id_A, info.contact_force(), info.contact_point())
-        value.set_value((force, point_sum, weight))
+            # contact_force() acts on the body of geometry B; nhat_BA_W points from B into A.
+            add(pair.id_B, pair.id_A, info.contact_force(), info.contact_point(), -pair.nhat_BA_W)
+        value.set_value((force, point_sum, weight, normal))
 
     def _calc_frames(self, context, output: BasicVector) -> None:
         (n1, _, _), (n2, _, _) = self._closest.Eval(context)
@@ -108,11 +118,14 @@ class ContactTruth(LeafSystem):
         output.SetFromVector([d for _, d, _ in self._closest.Eval(context)])
 
     def _calc_forces(self, context, output: BasicVector) -> None:
-        force, _, _ = self._patches.Eval(context)
+        force, _, _, _ = self._patches.Eval(context)
         output.SetFromVector(np.concatenate(force))
 
     def _calc_points(self, context, output: BasicVector) -> None:
-        _, point_sum, weight = self._patches.Eval(context)
+        _, point_sum, weight, _ = self._patches.Eval(context)
         closest = self._closest.Eval(context)
         points = [point_sum[i] / weight[i] if weight[i] > 0 else closest[i][2] for i in range(2)]
         output.SetFromVector(np.concatenate(points))
+
+    def _calc_normal_forces(self, context, output: BasicVector) -> None:
+        output.SetFromVector(self._patches.Eval(context)[3])

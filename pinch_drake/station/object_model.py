@@ -89,3 +89,17 @@ def load_object_model(shape: str) -> ObjectModel:
         inertia=body.default_rotational_inertia().CopyToFullMatrix3(),
         shape=surface,
         X_BG=inspector.GetPoseInFrame(geometries[0]))
+
+
+def scenario_object_model(scenario) -> ObjectModel:
+    """``load_object_model`` of the scenario's object, weighing ``object.mass`` when given: a
+    denser copy of the same shape, mass and inertia scaled alike (ScenarioError if lighter than
+    the model, which the sim station could not build)."""
+    model = load_object_model(scenario.object.shape)
+    mass = scenario.object.mass
+    if mass is None:
+        return model
+    if mass < model.mass:
+        raise ScenarioError(f"object.mass: {mass:g} kg is lighter than the model's own "
+                            f"{model.mass:g} kg (it can only be made denser)")
+    return dc.replace(model, mass=mass, inertia=model.inertia * (mass / model.mass))

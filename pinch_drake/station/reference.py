@@ -40,7 +40,7 @@ from pinch_drake.hand import (SIM_HAND, Hand, finger_state_selector, make_finger
                               scenario_hand, tip_frames)
 from pinch_drake.initial import solve_finger_ik, touching_target
 from pinch_drake.scenario import Scenario, ScenarioError
-from pinch_drake.station.object_model import ObjectModel, load_object_model
+from pinch_drake.station.object_model import ObjectModel, load_object_model, scenario_object_model
 from pinch_drake.station.sim import analysis_plant, object_pose
 
 BAUMGARTE_TIME = 0.005  # s: T of the constraint stabilisation
@@ -316,7 +316,7 @@ def make_reference_station(scenario: Scenario) -> Diagram:
     builder = DiagramBuilder()
     hand = scenario_hand(scenario)
     dynamics = builder.AddNamedSystem("reference_dynamics", ReferenceDynamics(
-        load_object_model(scenario.object.shape), scenario.contact.spin_friction, hand))
+        scenario_object_model(scenario), scenario.contact.spin_friction, hand))
     state = builder.AddNamedSystem("plant_state_mux", Multiplexer([2 * hand.num_joints, 13]))
     builder.Connect(dynamics.GetOutputPort("fingers.state_measured"), state.get_input_port(0))
     builder.Connect(dynamics.GetOutputPort("object_state"), state.get_input_port(1))

@@ -8,14 +8,16 @@ from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMate
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction
+from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, ZeroOrderHold
 
 from pinch_drake.hand import (add_fingers, finger_actuation_selector, finger_state_selector,
                               scenario_hand)
 from pinch_drake.scenario import ContactConfig, Scenario, ScenarioError, object_model_file
-from pinch_drake.station.object_model import load_object_model
+from pinch_drake.station.object_model import scenario_object_model
 from pinch_drake.station.contact_truth import ContactTruth
+from pinch_drake.station.disturbance import SpatialForceSum
 from pinch_drake.station.joint_mode import JointModeDriver
 from pinch_drake.station.spin_friction import SpinFriction
 
@@ -30,18 +32,38 @@ def object_pose(scenario: Scenario) -> RigidTransform:
     return RigidTransform(rpy, scenario.object.position)
 
 
-def _contact_properties(contact: ContactConfig, compliant: bool) -> ProximityProperties:
+def _contact_properties(contact: ContactConfig, point_stiffness: float, modulus: float | None,
+                        dissipation: float) -> ProximityProperties:
+    """Point-contact and hydroelastic properties: compliant with ``modulus`` [Pa], else rigid."""
     props = ProximityProperties()
     friction = CoulombFriction(contact.friction, contact.friction)
-    stiffness = contact.point_stiffness if compliant else RIGID_POINT_STIFFNESS
-    AddContactMaterial(dissipation=contact.dissipation, point_stiffness=stiffness,
+    AddContactMaterial(dissipation=dissipation, point_stiffness=point_stiffness,
                        friction=friction, properties=props)
     props.AddProperty("material", "relaxation_time", contact.relaxation_time)
-    if compliant:
-        AddCompliantHydroelasticProperties(contact.resolution_hint, contact.tip_modulus, props)
-    else:
+    if modulus is None:
         AddRigidHydroelasticProperties(contact.resolution_hint, props)
+    else:
+        AddCompliantHydroelasticProperties(contact.resolution_hint, modulus, props)
     return props
+
+
+def _object_contact_properties(scenario: Scenario) -> ProximityProperties:
+    """Rigid, or as compliant as ``object.point_stiffness`` / ``hydroelastic_modulus`` say."""
+    o, contact = scenario.object, scenario.contact
+    return _contact_properties(
+        contact, RIGID_POINT_STIFFNESS if o.point_stiffness is None else o.point_stiffness,
+        o.hydroelastic_modulus, contact.dissipation if o.dissipation is None else o.dissipation)
+
+
+def _add_payload(plant, object_body, mass: float) -> None:
+    """Makes the object a denser copy of itself weighing ``mass`` [kg] (``object.mass``): a body
+    welded to it carrying the extra mass, with the same centre of mass and unit inertia."""
+    M = object_body.default_spatial_inertia()
+    extra = mass - M.get_mass()  # >= 0: checked by scenario_object_model
+    if extra > 0:
+        payload = plant.AddRigidBody("payload", object_body.model_instance(), SpatialInertia(
+            extra, M.get_com(), M.get_unit_inertia()))
+        plant.WeldFrames(object_body.body_frame(), payload.body_frame())
 
 
 def _set_collision_properties(plant, scene_graph, body, props) -> list:
@@ -63,8 +85,9 @@ def _check_spin_friction_is_stable(scenario: Scenario, object_body) -> None:
 
 
 def add_hand_and_object(builder: DiagramBuilder, scenario: Scenario):
-    """Adds the plant with the scenario's hand (soft tips; spare fingers welded) and the rigid
-    object; returns handles, ``fingers`` being the two pinching fingers' instances."""
+    """Adds the plant with the scenario's hand (soft tips; spare fingers welded) and the object
+    (rigid unless ``object`` says otherwise, see ObjectConfig); returns handles, ``fingers`` being
+    the two pinching fingers' instances."""
     plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     plant.set_name("plant")
     hand = scenario_hand(scenario)
@@ -72,7 +95,9 @@ def add_hand_and_object(builder: DiagramBuilder, scenario: Scenario):
     shape = scenario.object.shape
     (obj,) = Parser(plant).AddModels(str(object_model_file(shape)))
     plant.mutable_gravity_field().set_gravity_vector(GRAVITY if scenario.gravity else np.zeros(3))
-    tip_props = _contact_properties(scenario.contact, compliant=True)
+    contact = scenario.contact
+    tip_props = _contact_properties(contact, contact.point_stiffness, contact.tip_modulus,
+                                    contact.dissipation)
     tips = [_set_collision_properties(plant, scene_graph, plant.GetBodyByName(hand.tip_body, f),
                                       tip_props)[0] for f in fingers]
     for name in set(hand.fingers) - set(hand.pinching):  # spare tips: soft too, if ever touched
@@ -80,7 +105,12 @@ def add_hand_and_object(builder: DiagramBuilder, scenario: Scenario):
             hand.tip_body, plant.GetModelInstanceByName(name)), tip_props)
     object_body = plant.GetBodyByName("object", obj)
     (object_geometry,) = _set_collision_properties(
-        plant, scene_graph, object_body, _contact_properties(scenario.contact, compliant=False))
+        plant, scene_graph, object_body, _object_contact_properties(scenario))
+    if scenario.object.mass is not None:
+        _add_payload(plant, object_body, scenario.object.mass)
+    if not scenario.gravity_on_fingers:
+        for finger in fingers:
+            plant.set_gravity_enabled(finger, False)
     plant.Finalize()
     plant.SetDefaultFloatingBaseBodyPose(object_body, object_pose(scenario))
     _check_spin_friction_is_stable(scenario, object_body)
@@ -98,12 +128,15 @@ def make_sim_station(scenario: Scenario) -> Diagram:
 
     ``fingers.state_measured`` [q1; q2; v1; v2], ``fingers.torque_commanded`` [u1; u2] (input),
     ``fingers.torque_measured``; with ``scenario.phases``, also the inputs ``fingers.mode`` and
-    ``fingers.position_commanded`` (hardware.protocol modes, JointModeDriver); cheats: ``contact_truth.contact_frames``, ``.contact_forces``,
-    ``.contact_points``, ``.signed_distance``, ``plant_state``, ``contact_results``,
-    ``query_object``. Raises ScenarioError if the object is not one convex body (its mesh would
-    otherwise be replaced by its convex hull without a word).
+    ``fingers.position_commanded`` (hardware.protocol modes, JointModeDriver); cheats:
+    ``contact_truth.contact_frames``, ``.contact_forces``, ``.contact_points``,
+    ``.signed_distance``, ``.contact_normal_forces``, ``plant_state``, ``contact_results``,
+    ``query_object``, and the input ``disturbance.applied_spatial_force`` (external forces on any
+    body, e.g. station.disturbance.ForcePulses; unconnected: none). Raises ScenarioError if the
+    object is not one convex body (its mesh would otherwise be replaced by its convex hull
+    without a word).
     """
-    load_object_model(scenario.object.shape)
+    scenario_object_model(scenario)
     builder = DiagramBuilder()
     plant, scene_graph, fingers, _, tips, object_geometry = add_hand_and_object(builder, scenario)
 
@@ -133,6 +166,10 @@ def make_sim_station(scenario: Scenario) -> Diagram:
                                                                  hand.finger_y))
     builder.Connect(scene_graph.get_query_output_port(), truth.GetInputPort("query_object"))
     builder.Connect(plant.get_contact_results_output_port(), truth.GetInputPort("contact_results"))
+    forces = builder.AddNamedSystem("applied_forces",
+                                    SpatialForceSum(("spin_friction", "disturbance")))
+    builder.Connect(forces.get_output_port(), plant.get_applied_spatial_force_input_port())
+    builder.ExportInput(forces.GetInputPort("disturbance"), "disturbance.applied_spatial_force")
     if scenario.contact.spin_friction > 0:
         # Applied explicitly and held for SPIN_FRICTION_PERIOD, so the Python system runs at 1 kHz
         # however small the plant step.
@@ -146,8 +183,9 @@ def make_sim_station(scenario: Scenario) -> Diagram:
         hold = builder.AddNamedSystem("spin_friction_hold", ZeroOrderHold(
             SPIN_FRICTION_PERIOD, spin.GetOutputPort("spatial_forces").Allocate()))
         builder.Connect(spin.GetOutputPort("spatial_forces"), hold.get_input_port())
-        builder.Connect(hold.get_output_port(), plant.get_applied_spatial_force_input_port())
-    for name in ("contact_frames", "contact_forces", "contact_points", "signed_distance"):
+        builder.Connect(hold.get_output_port(), forces.GetInputPort("spin_friction"))
+    for name in ("contact_frames", "contact_forces", "contact_points", "signed_distance",
+                 "contact_normal_forces"):
         builder.ExportOutput(truth.GetOutputPort(name), f"contact_truth.{name}")
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
