@@ -11,6 +11,8 @@ from pinch_drake.simulation import SimulationLog
 from pinch_drake.station.sim import analysis_plant
 
 CONTACT_LOSS_TIME = 0.01  # s without force on a tip that counts as a lost contact
+SLIP_SPEED = 1e-3  # m/s: a loaded tip sliding on the object faster than this for SLIP_TIME slips
+SLIP_TIME = 0.01  # s (the sim station's stuck contacts creep at about 1e-4 m/s)
 
 
 def _joint_velocities(log: SimulationLog) -> np.ndarray:
@@ -44,13 +46,19 @@ def contact_lost_at(log: SimulationLog, start: float = 0.0) -> float | None:
     f = log.signals["contact_forces"][:, keep]
     touching = np.vstack([np.linalg.norm(f[:3], axis=0), np.linalg.norm(f[3:], axis=0)]) > 0
     touching[:, 0] = True  # contact results are computed from the first step on
-    dt = np.median(np.diff(log.t))
-    window = max(1, int(round(CONTACT_LOSS_TIME / dt)))
-    for i in range(2):
-        lost = np.convolve(~touching[i], np.ones(window, dtype=int), "valid") >= window
-        if lost.any():
-            return float(log.t[keep][np.argmax(lost)])
-    return None
+    return _first_sustained(log.t[keep], ~touching, CONTACT_LOSS_TIME)
+
+
+def _first_sustained(t: np.ndarray, event: np.ndarray, duration: float) -> float | None:
+    """The first time at which a row of ``event`` (rows x len(t)) starts holding for ``duration``
+    [s], or None."""
+    if t.size < 2:
+        return None
+    window = max(1, int(round(duration / np.median(np.diff(t)))))
+    starts = [t[np.argmax(run)] for run in
+              (np.convolve(row, np.ones(window, dtype=int), "valid") >= window for row in event)
+              if run.any()]
+    return float(min(starts)) if starts else None
 
 
 def phase_figures(log: SimulationLog) -> dict:
@@ -75,21 +83,55 @@ def slip_speed(log: SimulationLog, k: int = -1) -> list[float]:
 
     Zero for rolling without slip (assumption ii); the sim station's friction creeps a little.
     """
+    return slip_speeds(log, [k])[:, 0].tolist()
+
+
+def slip_speeds(log: SimulationLog, samples=None) -> np.ndarray:
+    """``slip_speed`` at each of ``samples`` (default: all), 2 x K, from the plant's state."""
+    samples = np.arange(log.t.size) if samples is None else np.asarray(samples)
     plant, fingers = analysis_plant(log.scenario)
     context = plant.CreateDefaultContext()
-    plant.SetPositionsAndVelocities(context, log.signals["plant_state"][:, k])
     bodies = [plant.GetBodyByName(scenario_hand(log.scenario).tip_body, f) for f in fingers]
-    obj = plant.GetBodyByName("object")
-    frames = log.signals["contact_frames"][:, k]
-    out = []
-    for i, tip in enumerate(bodies):
-        c = log.signals["contact_points"][3 * i:3 * i + 3, k]
-        v = [b.EvalSpatialVelocityInWorld(context).Shift(
-                c - b.EvalPoseInWorld(context).translation()).translational() for b in (tip, obj)]
-        n = contact_frames.normal(frames[6 * i:6 * i + 3], frames[6 * i + 3:6 * i + 6])
-        dv = v[0] - v[1]
-        out.append(float(np.linalg.norm(dv - (dv @ n) * n)))
+    bodies.append(plant.GetBodyByName("object"))
+    dv = np.empty((2, 3, samples.size))
+    for j, k in enumerate(samples):
+        plant.SetPositionsAndVelocities(context, log.signals["plant_state"][:, k])
+        V = [b.EvalSpatialVelocityInWorld(context) for b in bodies]
+        p = [b.EvalPoseInWorld(context).translation() for b in bodies]
+        for i in range(2):
+            c = log.signals["contact_points"][3 * i:3 * i + 3, k]
+            dv[i, :, j] = (V[i].Shift(c - p[i]).translational()
+                           - V[2].Shift(c - p[2]).translational())
+    out = np.empty((2, samples.size))
+    for i in range(2):
+        frames = log.signals["contact_frames"][6 * i:6 * i + 6, samples]
+        n = np.array([contact_frames.normal(f[:3], f[3:]) for f in frames.T]).T
+        out[i] = np.linalg.norm(dv[i] - np.sum(dv[i] * n, axis=0) * n, axis=0)
     return out
+
+
+def friction_ratio(log: SimulationLog) -> np.ndarray:
+    """|f_t| / f_n of each tip's contact force (2 x T), split along the contact normals of the
+    plant's contact results (sim station: ``contact_normal_forces``); 0 where a tip pushes
+    nothing. Sliding needs it at the friction coefficient (``contact.friction``)."""
+    f_n = log.signals["contact_normal_forces"]
+    f = log.signals["contact_forces"].reshape(2, 3, -1)
+    f_t = np.sqrt(np.maximum(np.sum(f * f, axis=1) - f_n**2, 0.0))
+    return np.divide(f_t, f_n, out=np.zeros_like(f_n), where=f_n > 0)
+
+
+def slip_figures(log: SimulationLog, start: float = 0.0) -> dict:
+    """From ``start`` on: ``slip_detected`` (a pushing tip sliding faster than SLIP_SPEED for
+    SLIP_TIME, from the plant's state), ``slip_at_s`` (when it began, or None), the largest
+    tangential/normal force ratio ``max_friction_ratio`` (friction_ratio) and
+    ``friction_coefficient`` for comparison."""
+    keep = np.flatnonzero(log.t >= start)
+    pushing = log.signals["contact_normal_forces"][:, keep] > 0
+    sliding = (slip_speeds(log, keep) > SLIP_SPEED) & pushing
+    slip_at = _first_sustained(log.t[keep], sliding, SLIP_TIME)
+    return {"slip_detected": slip_at is not None, "slip_at_s": slip_at,
+            "max_friction_ratio": float(friction_ratio(log)[:, keep].max()),
+            "friction_coefficient": log.scenario.contact.friction}
 
 
 def frame_errors_deg(log: SimulationLog) -> list[dict] | None:
