@@ -125,6 +125,147 @@ def cmd_frame_error(args) -> int:
     return 0 if passed else EXIT_FAILED
 
 
+def _pulse(text: str):
+    """A --pulses item START:NEWTONS:SECONDS as (start, magnitude, duration)."""
+    try:
+        start, magnitude, duration = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise UserError(f"--pulses: '{text}' is not START:NEWTONS:SECONDS (e.g. 6:2:0.2)") from None
+    return start, magnitude, duration
+
+
+def _perturbation_from_args(scenario, args):
+    """The scenario's pulses, or the default ones, changed as the options say."""
+    import copy
+
+    from pinch_drake.analysis.perturbation import default_perturbation
+    from pinch_drake.scenario import PulseConfig
+
+    config = copy.deepcopy(scenario.perturbation or default_perturbation())
+    if args.pulses:
+        config.pulses = [PulseConfig(start=s, magnitude=m, duration=d)
+                         for s, m, d in map(_pulse, args.pulses)]
+    for pulse in config.pulses:
+        if args.direction is not None:
+            pulse.direction = list(args.direction)
+        if args.finger is not None:
+            pulse.finger = args.finger
+        if args.body is not None:
+            pulse.body = args.body
+    if args.recovery_timeout is not None:
+        config.recovery_timeout = args.recovery_timeout
+    return config
+
+
+def _perturbation_summary(report: dict) -> str:
+    before, after = report["equilibrium_before"], report["equilibrium_after"]
+
+    def state(e):
+        return (f"force error {100 * e['force_error_rel']:.3f} %, t1t2/c1c2 "
+                f"{e['parallel_angle_deg']:.3f} deg, beta residuals psi "
+                f"{e['beta_residual_deg']['psi']:.3f} phi {e['beta_residual_deg']['phi']:.3f} "
+                f"deg, joint speed {e['joint_speed_max']:.1e} rad/s")
+
+    lines = [f"{report['scenario']}: {len(report['pulses'])} pushes, {report['duration_s']:.1f} s "
+             f"({report['wall_time_s']:.1f} s wall): {report['verdict']}",
+             f"  before (t = {before['t_s']:.2f} s)  {state(before)}"]
+    for k, p in enumerate(report["pulses"]):
+        recovery = ("not recovered" if p["recovery_time_s"] is None else
+                    f"back below {report['recovery_threshold_rad_s']:g} rad/s "
+                    f"{p['recovery_time_s']:.2f} s after its end")
+        lines.append(f"  push {k + 1}: {p['magnitude_N']:g} N on finger {p['finger']} "
+                     f"({p['body']}) along {np.round(p['direction'], 3).tolist()}, "
+                     f"{p['start_s']:g}-{p['end_s']:g} s: peak joint speed "
+                     f"{p['peak_joint_speed']:.3f} rad/s, {recovery}")
+    lost, slip = report["contact_lost_at_s"], report["slip_at_s"]
+    lines += [f"  after (t = {after['t_s']:.2f} s)   {state(after)}",
+              f"  object moved {report['object_pose_change']['position_mm']:.2f} mm, turned "
+              f"{report['object_pose_change']['rotation_deg']:.2f} deg",
+              f"  contacts {'kept' if lost is None else f'lost at {lost:.3f} s'}, slip "
+              f"{'none' if slip is None else f'at {slip:.3f} s'}, largest |f_t|/f_n "
+              f"{report['max_friction_ratio']:.3f} (mu {report['friction_coefficient']:g})"]
+    return "\n".join(lines + [f"  FAIL: {reason}" for reason in report["reasons"]])
+
+
+def cmd_perturbation(args) -> int:
+    from pinch_drake.analysis.perturbation import run_perturbation, with_perturbation
+    from pinch_drake.simulation import SimulationError
+
+    scenario = load_scenario(args.scenario)
+    config = _perturbation_from_args(scenario, args)
+    where = f"{scenario.name} with the command's pulses"
+    with_perturbation(scenario, config, where)  # bad fields: one-line errors before any run
+    if args.duration is not None and not args.duration > config.pulses[-1].start:
+        raise UserError(f"--duration: must reach past the last pulse's start "
+                        f"({config.pulses[-1].start:g} s), got {args.duration}")
+    try:
+        result = run_perturbation(scenario, config, args.duration, where=where)
+    except SimulationError as e:
+        print(f"FAIL: {scenario.name}: {e}; no results written", file=sys.stderr)
+        return EXIT_FAILED
+    print(_perturbation_summary(result.report))
+    if args.json:
+        write_json(args.json, result.report)
+    if args.plot:
+        from pinch_drake.analysis.perturbation import plot_perturbation
+
+        write_atomically(args.plot, lambda tmp: plot_perturbation(result, tmp))
+    if not result.passed:
+        print(f"pinch-drake: {scenario.name}: {'; '.join(result.report['reasons'])}",
+              file=sys.stderr)
+    return 0 if result.passed else EXIT_FAILED
+
+
+def _payload_summary(report: dict) -> str:
+    weighs = ("fingers and object" if report["finger_gravity"] else
+              "the object; the hand carries its own weight")
+    lines = [f"{report['scenario']} with gravity on ({weighs}), {report['duration']:g} s per "
+             f"trial; held = no slip, no lost contact, sinking at most "
+             f"{1e3 * report['max_drop']:g} mm"]
+    for r in report["forces"]:
+        trials = {t["mass_kg"]: t for t in r["trials"]}
+        if r["heaviest_held_kg"] is None:
+            held = "nothing held, not even the model's own mass"
+        else:
+            held = f"held up to {1e3 * r['heaviest_held_kg']:.1f} g"
+        failed = trials.get(r["lightest_failed_kg"])
+        if failed is not None:
+            detail = (f"{failed['failure']} at {failed['failure_at_s']:.2f} s"
+                      if failed.get("failure_at_s") is not None else failed["failure"])
+            held += f"; {1e3 * r['lightest_failed_kg']:.1f} g fails first by {detail}"
+            if "drop_mm" in failed:
+                held += (f" (sank {failed['drop_mm']:.1f} mm, largest |f_t|/f_n "
+                         f"{failed['max_friction_ratio']:.2f})")
+        lines.append(f"  f_d {r['f_d_N']:g} N: {held}; friction alone could carry "
+                     f"{1e3 * r['friction_limit_kg']:.0f} g")
+    return "\n".join(lines)
+
+
+def cmd_payload(args) -> int:
+    from pinch_drake.analysis.payload import PayloadConfig, run_payload
+    from pinch_drake.simulation import SimulationError
+
+    scenario = load_scenario(args.scenario)
+    for flag, value in (("--settle", args.settle), ("--duration", args.duration),
+                        ("--max-drop", args.max_drop), ("--tolerance", args.tolerance),
+                        *(("--fd", f) for f in args.fd)):
+        if not value > 0:
+            raise UserError(f"{flag}: must be > 0, got {value}")
+    config = PayloadConfig(settle=args.settle, duration=args.duration,
+                           max_drop=1e-3 * args.max_drop, tolerance=args.tolerance,
+                           finger_gravity=args.finger_gravity)
+    try:
+        result = run_payload(scenario, list(args.fd), config)
+    except SimulationError as e:
+        print(f"FAIL: {scenario.name}: the gravity-free grasp: {e}; no results written",
+              file=sys.stderr)
+        return EXIT_FAILED
+    print(_payload_summary(result.report))
+    if args.json:
+        write_json(args.json, result.report)
+    return 0 if result.passed else EXIT_FAILED
+
+
 def add_commands(subparsers) -> None:
     verify = subparsers.add_parser(
         "verify-passivity", help="check dV/dt = -W and the equilibrium on a run (appendix)")
@@ -153,3 +294,51 @@ def add_commands(subparsers) -> None:
     frame_error.add_argument("--json", metavar="FILE", help="write both runs' figures as JSON")
     frame_error.add_argument("--plot", metavar="FILE", help="draw the two equilibria overlaid")
     frame_error.set_defaults(run=cmd_frame_error)
+
+    perturbation = experiments.add_parser(
+        "perturbation", help="pushes on a finger of a settled grasp and its recovery (Fig. "
+                             "perturbation; sim station)")
+    perturbation.add_argument("scenario", nargs="?", default="grasp_cube",
+                              help="a scenario YAML file or a bundled name (default: grasp_cube)")
+    perturbation.add_argument(
+        "--pulses", nargs="+", metavar="START:NEWTONS:SECONDS",
+        help="the pushes (default: the scenario's perturbation block, else two like the "
+             "paper's: 2 N at 8 s and 1 N at 16 s, 0.2 s each)")
+    perturbation.add_argument("--direction", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                              help="push direction in the hand frame (default: down, -z)")
+    perturbation.add_argument("--finger", type=int, choices=(1, 2),
+                              help="the finger pushed (default: 2, the paper's right finger)")
+    perturbation.add_argument("--body", help="the finger link pushed (default: its tip link)")
+    perturbation.add_argument("--recovery-timeout", type=float, metavar="S",
+                              help="how soon after a push the joints must be still (default 5)")
+    perturbation.add_argument("--duration", type=float,
+                              help="simulated seconds (default: the last push's end plus the "
+                                   "recovery time-out)")
+    perturbation.add_argument("--json", metavar="FILE", help="write the figures as JSON")
+    perturbation.add_argument("--plot", metavar="FILE",
+                              help="plot the joint velocities with the pushes marked")
+    perturbation.set_defaults(run=cmd_perturbation)
+
+    payload = experiments.add_parser(
+        "payload", help="the heaviest object held with gravity on, bisecting its mass")
+    payload.add_argument("scenario", nargs="?", default="sim_cube",
+                         help="a scenario YAML file or a bundled name (default: sim_cube)")
+    payload.add_argument("--fd", type=float, nargs="+", default=[4.0, 10.0], metavar="N",
+                         help="grasp forces f_d to try (default: 4 10, the paper's simulation "
+                              "and hardware)")
+    payload.add_argument("--settle", type=float, default=5.0,
+                         help="simulated seconds of the gravity-free grasp the trials start "
+                              "from (default 5)")
+    payload.add_argument("--duration", type=float, default=5.0,
+                         help="simulated seconds per trial, gravity on (default 5)")
+    payload.add_argument("--max-drop", type=float, default=10.0, metavar="MM",
+                         help="how far the object may sink and still count as held (default "
+                              "10 mm; inf: slip and lost contact only)")
+    payload.add_argument("--tolerance", type=float, default=0.05,
+                         help="stop when the lightest failure is within this fraction of the "
+                              "heaviest hold (default 0.05)")
+    payload.add_argument("--finger-gravity", action="store_true",
+                         help="let gravity pull on the fingers too (default: the hand carries "
+                              "their weight; eq. sys1 has no gravity term)")
+    payload.add_argument("--json", metavar="FILE", help="write every trial's figures as JSON")
+    payload.set_defaults(run=cmd_payload)
