@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
@@ -19,9 +21,11 @@ class SpinFriction(LeafSystem):
 
     def __init__(self, plant, tip_bodies, object_body, K_s: float):
         super().__init__()
-        self._tips = tuple(b.index() for b in tip_bodies)
-        self._object = object_body.index()
+        self._tips = tuple(int(b.index()) for b in tip_bodies)
+        self._object = int(object_body.index())
         self._K_s = K_s
+        # The forces' bodies and points never change, only their torques: built once.
+        self._forces = [_torque_on(body.index()) for body in (*tip_bodies, object_body)]
         self._velocities = self.DeclareAbstractInputPort(
             "body_spatial_velocities",
             plant.get_body_spatial_velocities_output_port().Allocate())
@@ -34,27 +38,29 @@ class SpinFriction(LeafSystem):
                                    self._distance.ticket()})
 
     def _calc_forces(self, context, output) -> None:
-        if np.any(self._distance.Eval(context) > 0):
+        d1, d2 = self._distance.Eval(context)
+        if d1 > 0 or d2 > 0:
             output.set_value([])
             return
         V = self._velocities.Eval(context)
         c = self._points.Eval(context)
         line = c[3:] - c[:3]
-        u = line / np.linalg.norm(line)
-        w_object = V[int(self._object)].rotational()
-        forces = []
+        u = line / math.sqrt(line @ line)
+        w_object = V[self._object].rotational()
         on_object = np.zeros(3)
-        for tip in self._tips:
-            tau = -self._K_s * u * (u @ (V[int(tip)].rotational() - w_object))
-            forces.append(_torque_on(tip, tau))
+        for force, tip in zip(self._forces, self._tips):
+            tau = -self._K_s * u * (u @ (V[tip].rotational() - w_object))
+            force.F_Bq_W = SpatialForce(tau=tau, f=_ZERO)
             on_object -= tau
-        forces.append(_torque_on(self._object, on_object))
-        output.set_value(forces)
+        self._forces[-1].F_Bq_W = SpatialForce(tau=on_object, f=_ZERO)
+        output.set_value(self._forces)  # copied into the port's std::vector
 
 
-def _torque_on(body_index, tau) -> ExternallyAppliedSpatialForce:
+_ZERO = np.zeros(3)
+
+
+def _torque_on(body_index) -> ExternallyAppliedSpatialForce:
     force = ExternallyAppliedSpatialForce()
     force.body_index = body_index
-    force.p_BoBq_B = np.zeros(3)
-    force.F_Bq_W = SpatialForce(tau=tau, f=np.zeros(3))
+    force.p_BoBq_B = _ZERO
     return force
