@@ -30,8 +30,9 @@ def side(name: str, loop: dict) -> str:
     j = loop["jitter_ms"]
     ok = j["p99"] <= TARGET_P99_JITTER_MS and loop["max_period_ms"] <= TARGET_MAX_PERIOD_MS
     return (f"{name:11s} {loop['rate_hz']:7.1f} Hz  jitter p50 {j['p50']:.3f} / p99 {j['p99']:.3f}"
-            f" / max {j['max']:.2f} ms  missed {loop['missed_deadlines']:6d}  skipped "
-            f"{loop['skipped_ticks']:6d}  longest {loop['max_period_ms']:.2f} ms  cpu/tick p50 "
+            f" / max {j['max']:.2f} ms  missed {loop['missed_deadlines']:6d}  caught up "
+            f"{loop['caught_up_periods']:6d}  skipped {loop['skipped_ticks']:6d}  longest "
+            f"{loop['max_period_ms']:.2f} ms  cpu/tick p50 "
             f"{loop['cpu_ms']['p50']:.2f} / p99 {loop['cpu_ms']['p99']:.2f} ms  "
             f"{'meets' if ok else 'MISSES'} targets")
 

@@ -128,7 +128,6 @@ def cmd_hardware(args) -> int:
               file=sys.stderr)
         return EXIT_FAILED
     start_from_status(diagram, simulator.get_mutable_context(), first)
-    simulator.Initialize()
     timing = run_real_time(simulator, scenario.controller.control_period, args.duration,
                            args.real_time_rate, should_stop=lambda: bool(stop))
     context = simulator.get_context()
@@ -182,7 +181,6 @@ def cmd_fake_hand(args) -> int:
     set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
     reserve_logs(diagram, simulator.get_mutable_context(), args.duration)
     stop = _stop_on_signals()
-    simulator.Initialize()
     start = time.perf_counter()
     timing = run_real_time(simulator, scenario.controller.control_period, args.duration,
                            args.real_time_rate, should_stop=lambda: bool(stop))

@@ -87,7 +87,7 @@ def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
     builder.Connect(station.GetOutputPort("fingers.torque_measured"),
                     status.GetInputPort("torque_measured"))
     builder.Connect(driver.GetOutputPort("driver"), status.GetInputPort("driver"))
-    publish = [(status, config.status_channel, hand_status_t, period)]
+    publish = [(status, config.status_channel, hand_status_t, period, 0.0)]
 
     truth = builder.AddNamedSystem("tactile_truth", TactilePoseFromTruth(hand))
     builder.Connect(state, truth.GetInputPort("finger_state"))
@@ -96,11 +96,14 @@ def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
     for i in SENSOR_IDS:
         sender = builder.AddNamedSystem(f"tactile_{i}_pose_sender", TactilePoseSender(i))
         builder.Connect(truth.GetOutputPort(f"pose_{i}"), sender.get_input_port())
+        # Sensor i on the ticks (2 i - 1) periods after the logs' (every other tick from 0): no
+        # tick computes both poses or a pose and the log samples (the sensors are not
+        # synchronised with each other on a hand either).
         publish.append((sender, f"{config.tactile_pose_channel}{i}", tactile_pose_t,
-                        config.tactile_pose_period))
-    for system, channel, lcm_type, every in publish:
+                        config.tactile_pose_period, (2 * i - 1) * period))
+    for system, channel, lcm_type, every, offset in publish:
         publisher = builder.AddNamedSystem(f"{system.get_name()}_publisher", LcmPublisherSystem.Make(
-            channel, lcm_type, lcm, publish_period=every))
+            channel, lcm_type, lcm, publish_period=every, publish_offset=offset))
         builder.Connect(system.get_output_port(), publisher.get_input_port())
 
     systems = {"station": station, "driver": driver}

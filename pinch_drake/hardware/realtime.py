@@ -14,6 +14,7 @@ import numpy as np
 
 from pinch_drake.output import UserError
 
+CATCH_UP = 10  # periods a late tick catches up at most (hardware/README.md, "Real time")
 SPIN = 0.0003  # s: sleep until this close to a tick, then spin (wake-up latency p99 0.1-0.2 ms
 #                 under SCHED_FIFO on this machine, a few ms without)
 _TIMER_ABSTIME = 1
@@ -67,21 +68,24 @@ def use_real_time_scheduling(fifo_priority: int | None, cpu: int | None) -> None
 class LoopTiming:
     """Tick start times [s, monotonic wall clock], how long each tick's work took (wall and this
     thread's CPU time: their difference is time the machine gave to others); ``period``
-    is the nominal wall-clock period (the control period / the real-time rate); ``scheduling``
-    what the OS says the loop ran under (current_scheduling)."""
+    is the nominal wall-clock period (the control period / the real-time rate); ``caught_up``
+    and ``skipped`` the periods advanced by late ticks and given up (run_real_time);
+    ``scheduling`` what the OS says the loop ran under (current_scheduling)."""
 
     period: float
     dues: np.ndarray
     starts: np.ndarray
     work: np.ndarray
     cpu: np.ndarray
+    caught_up: int
     skipped: int
     scheduling: dict
 
     def summary(self) -> dict:
-        """``rate_hz``, ``jitter_ms`` {p50, p99, max} of |period - nominal|, ``missed_deadlines``
-        (ticks whose work ended after the next tick was due, plus periods lost when a tick started
-        more than a period late), the longest period and the work time per tick."""
+        """``rate_hz`` (ticks per wall second), ``jitter_ms`` {p50, p99, max} of |period between
+        tick starts - nominal|, ``missed_deadlines`` (ticks whose work ended after the next
+        period was due), the periods caught up and skipped, the longest period, and the work
+        (wall) and CPU time per tick."""
         periods = np.diff(self.starts)
         jitter = np.abs(periods - self.period) * 1e3
         ends = self.starts + self.work
@@ -91,6 +95,7 @@ class LoopTiming:
             "jitter_ms": {"p50": float(np.percentile(jitter, 50)),
                           "p99": float(np.percentile(jitter, 99)), "max": float(jitter.max())},
             "missed_deadlines": int(np.sum(ends > self.dues + self.period)),
+            "caught_up_periods": int(self.caught_up),
             "skipped_ticks": int(self.skipped),
             "max_period_ms": float(periods.max() * 1e3),
             "periods_over_5ms": int(np.sum(periods > 0.005)),
@@ -113,23 +118,29 @@ def current_scheduling() -> dict:
 
 def run_real_time(simulator, period: float, duration: float, rate: float = 1.0,
                   should_stop=lambda: False) -> LoopTiming:
-    """Advances the simulator to k * period at wall time t_0 + k * period / rate, k = 1, 2, ...,
-    until its time has advanced by ``duration``.
+    """Initializes the simulator (its first messages go out at t_0, the garbage collected
+    before: a collection takes milliseconds, time the peer would spend without an answer), then
+    advances it to k * period at wall time t_0 + k * period / rate, k = 1, 2, ..., until its time
+    has advanced by ``duration``.
 
-    A tick that starts more than a period late does not try to catch up (a burst of ticks would
-    advance the hand or the controller by several periods without exchanging a message): the
-    schedule restarts from it, so the diagram's time falls behind the wall clock; ``skipped``
-    counts the periods lost. The garbage collector is off meanwhile (its pauses are milliseconds).
+    A tick that starts late advances the diagram to the period the wall clock is in, so that its
+    time keeps up with the wall clock as a hand's and its controller's do (a late controller
+    holds its last status over the periods it missed, a late hand its last command; each period
+    is still stepped, its events and messages processed in order). Beyond CATCH_UP periods
+    (a stall of the machine) the rest is given up: the schedule restarts from that tick, the
+    diagram's time falls behind the wall clock, and ``skipped`` counts the periods lost. The
+    garbage collector is off meanwhile (its pauses are milliseconds).
     """
     n = int(round(duration / period))
     wall_period = period / rate
     dues, starts, work, cpu = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    t_sim0 = simulator.get_context().get_time()
     gc.collect()
     gc.disable()
     try:
+        simulator.Initialize()
+        t_sim0 = simulator.get_context().get_time()
         t0 = time.monotonic()
-        k, i, skipped = 1, 0, 0
+        k, i, caught_up, skipped = 1, 0, 0, 0
         while k <= n and not should_stop():
             due = t0 + k * wall_period
             sleep_until(due - SPIN)
@@ -137,16 +148,18 @@ def run_real_time(simulator, period: float, duration: float, rate: float = 1.0,
                 pass
             start, cpu_start = time.monotonic(), time.thread_time()
             late = int((start - due) / wall_period)
-            if late > 0:
-                skipped += late
-                t0 += late * wall_period
-                due += late * wall_period
+            if late > CATCH_UP:
+                skipped += late - CATCH_UP
+                t0 += (late - CATCH_UP) * wall_period
+                late = CATCH_UP
+            late = min(late, n - k)
+            k, caught_up = k + late, caught_up + late
             simulator.AdvanceTo(t_sim0 + k * period)
-            dues[i], starts[i], work[i] = due, start, time.monotonic() - start
+            dues[i], starts[i], work[i] = t0 + k * wall_period, start, time.monotonic() - start
             cpu[i] = time.thread_time() - cpu_start
             k, i = k + 1, i + 1
     finally:
         gc.enable()
 
-    return LoopTiming(wall_period, dues[:i], starts[:i], work[:i], cpu[:i], skipped,
+    return LoopTiming(wall_period, dues[:i], starts[:i], work[:i], cpu[:i], caught_up, skipped,
                       current_scheduling())
