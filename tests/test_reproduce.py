@@ -16,7 +16,8 @@ from pinch_drake.reproduce.report import results_markdown
 from pinch_drake.reproduce.steps import FIGURES, QUICK_DURATION_S, TEST_PRESSES
 
 SECTIONS = ["## Summary", "## Fig. sys00", "## Fig. qdot", "## Appendix", "## Fig. sysfp090err",
-            "## Fig. fig5 and Table tbl:performance", "## Table tbl:deepcnn"]
+            "## Fig. fig5 and Table tbl:performance", "## Fig. perturbation",
+            "## Table tbl:deepcnn"]
 NUMBER = re.compile(r"\d+\.\d+")
 
 

@@ -312,6 +312,38 @@ def _deepcnn(results: dict) -> tuple[list[Claim], list[str]]:
     return [claim], rows
 
 
+def _perturbation(results: dict) -> tuple[list[Claim], list[str]]:
+    r = results["perturbation"]
+    rows = ["| push | on | start | size, direction (hand frame) | peak joint speed | back below "
+            f"{r['recovery_threshold_rad_s']:g} rad/s | recovered |", "|---|---|---|---|---|---|---|"]
+    for k, p in enumerate(r["pulses"]):
+        back = "-" if p["recovery_time_s"] is None else f"{p['recovery_time_s']:.2f} s after it"
+        peak = "-" if p["peak_joint_speed"] is None else f"{p['peak_joint_speed']:.2e} rad/s"
+        rows.append(f"| {k + 1} | finger {p['finger']}, {p['body']} | {p['start_s']:g} s | "
+                    f"{p['magnitude_N']:g} N for {p['end_s'] - p['start_s']:.2f} s along "
+                    f"[{', '.join(f'{x:.2g}' for x in p['direction'])}] | {peak} | {back} | "
+                    f"{'yes' if p['recovered'] else 'no'} |")
+    before, after = r["equilibrium_before"], r["equilibrium_after"]
+    ours = (f"{r['scenario']} on the sim station, {len(r['pulses'])} pushes: recovered "
+            + ", ".join("yes" if ok else "no" for ok in r["recovered"])
+            + f"; grasp {'broken' if r['grasp_broken'] else 'kept'}; at the end force error "
+            f"{100 * after['force_error_rel']:.2f} %, t1t2 vs c1c2 {after['parallel_angle_deg']:.3f}"
+            f" deg, joints {after['joint_speed_max']:.1e} rad/s (before the first push "
+            f"{100 * before['force_error_rel']:.2f} %, {before['parallel_angle_deg']:.3f} deg, "
+            f"{before['joint_speed_max']:.1e} rad/s); object moved "
+            f"{r['object_pose_change']['position_mm']:.2f} mm, "
+            f"{r['object_pose_change']['rotation_deg']:.2f} deg")
+    holds = r["verdict"] == "PASS"
+    claim = Claim("Fig. perturbation", "after a large and a smaller push on the right finger "
+                                       "the joint velocities return to zero: the grasp "
+                                       "converges to an equilibrium again", ours, holds,
+                  ("the joints came back to rest after each push and the grasp ends on the "
+                   "equilibrium manifold" if holds else "; ".join(r["reasons"]))
+                  + ". The paper pushed the hardware by hand (forces not given); ours are "
+                    "simulated force pulses on the finger's link (table above)")
+    return [claim], rows
+
+
 def _image(results: dict, key: str, alt: str) -> str:
     return f"![{alt}]({results['figures'][key]})" if key in results["figures"] else ""
 
@@ -319,7 +351,7 @@ def _image(results: dict, key: str, alt: str) -> str:
 def claims(results: dict) -> list[Claim]:
     """Every claim, in the order RESULTS.md lists them."""
     out = []
-    for section in (_sys00, _appendix, _frame_error, _tactile, _deepcnn):
+    for section in (_sys00, _appendix, _frame_error, _tactile, _perturbation, _deepcnn):
         out += section(results)[0]
         if section is _sys00:
             out += _qdot(results)
@@ -370,8 +402,10 @@ def results_markdown(results: dict) -> str:
     appendix_claims, appendix_rows = _appendix(results)
     fe_claims, _ = _frame_error(results)
     tactile_claims, tactile_rows = _tactile(results)
+    perturbation_claims, perturbation_rows = _perturbation(results)
     deepcnn_claims, deepcnn_rows = _deepcnn(results)
-    everything = sys00_claims + qdot_claims + appendix_claims + fe_claims + tactile_claims
+    everything = (sys00_claims + qdot_claims + appendix_claims + fe_claims + tactile_claims
+                  + perturbation_claims)
     lines = _header(results) + ["## Summary", "", "| result | paper | verdict |", "|---|---|---|"]
     lines += [f"| {c.result} | {_cell(c.paper)} | {c.verdict} |"
               for c in everything + deepcnn_claims]
@@ -406,6 +440,12 @@ def results_markdown(results: dict) -> str:
     lines += tactile_rows + [""] + _claim_table(tactile_claims)
     lines += ["", "## Table tbl:deepcnn: the network's hyperparameters", ""]
     lines += deepcnn_rows + [""] + _claim_table(deepcnn_claims)
+    lines += ["", "## Fig. perturbation: pushes on a finger of a settled grasp", "",
+              _image(results, "perturbation", "Fig. perturbation"), "",
+              "`experiment perturbation` (pinch_drake/analysis/perturbation.py): force pulses on "
+              "a finger of a grasp on the sim station; recovery is the joint speeds back below "
+              "the convergence criterion within the recovery window after each push.", ""]
+    lines += perturbation_rows + [""] + _claim_table(perturbation_claims)
     lines += ["", "## Not reproduced here", "",
               "Figs. fig1 and real (photographs of the Shadow Modular Grasper holding household "
               "objects), fig2 (the data-collection rig) and fig3 (the block diagram) are not "

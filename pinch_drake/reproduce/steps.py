@@ -17,6 +17,8 @@ from pinch_drake.analysis.commands import equilibrium_shift
 from pinch_drake.analysis.equilibrium import equilibrium_series
 from pinch_drake.analysis.metrics import compute_metrics
 from pinch_drake.analysis.passivity import verify_passivity
+from pinch_drake.analysis.perturbation import (default_perturbation, plot_perturbation,
+                                               run_perturbation)
 from pinch_drake.analysis.plots import plot_equilibria, plot_time_responses
 from pinch_drake.hand import scenario_hand
 from pinch_drake.output import write_atomically, write_json
@@ -37,6 +39,10 @@ FRAME_ERRORS_DEG = (-30.0, -15.0)  # section "Simulation of stable pinching", Fi
 QUICK_DURATION_S = 3.0  # simulated seconds per run with --quick
 TEST_PRESSES = 1000  # held-out presses per sensor
 QUICK_TRAIN_STEP_BATCH = 4  # images in the timed training step of the paper's network (--quick)
+PERTURBATION_SCENARIO = "grasp_cube"  # `experiment perturbation`'s: closing, then grasping, as on the hand
+# --quick: the default pushes (perturbation.DEFAULT_PULSES) earlier, with a shorter recovery window
+QUICK_PULSE_STARTS_S = (2.0, 4.0)
+QUICK_RECOVERY_TIMEOUT_S = 2.0
 FIGURES = {
     "sys00": "sys00.png",
     "qdot": "qdot.png",
@@ -44,6 +50,7 @@ FIGURES = {
     "sysfp090err": "sysfp090err.png",
     "fig5_sensor1": "fig5_sensor1.png",
     "fig5_sensor2": "fig5_sensor2.png",
+    "perturbation": "perturbation.png",
 }
 
 
@@ -147,6 +154,7 @@ class Reproduction:
             steps.append(Step(f"tactile sensor {sensor}: held-out evaluation",
                               lambda sensor=sensor: self.tactile_evaluate(sensor)))
         steps.append(Step("Table tbl:deepcnn: hyperparameters", self.deepcnn))
+        steps.append(Step("Fig. perturbation: pushes on a finger", self.perturbation))
         return steps
 
     def run(self, progress: bool) -> None:
@@ -280,3 +288,15 @@ class Reproduction:
             "training_step": step,
             "train_images": int(round(self.results["tactile"]["sensor1"]["train_presses"]
                                       * (1 - VAL_FRACTION)))}
+
+    # Fig. perturbation: `experiment perturbation`'s run.
+
+    def perturbation(self) -> None:
+        config = default_perturbation()
+        if self.plan.quick:
+            config = dc.replace(config, recovery_timeout=QUICK_RECOVERY_TIMEOUT_S, pulses=[
+                dc.replace(pulse, start=start)
+                for pulse, start in zip(config.pulses, QUICK_PULSE_STARTS_S)])
+        result = run_perturbation(load_scenario(PERTURBATION_SCENARIO), config, progress=False)
+        self.results["perturbation"] = result.report
+        self._figure("perturbation", lambda tmp: plot_perturbation(result, tmp))
