@@ -13,6 +13,7 @@ with the in-process simulation of the same scenario. Both run at --real-time-rat
 
 import dataclasses as dc
 import json
+import os
 from pathlib import Path
 
 import lcm
@@ -34,7 +35,9 @@ RAMP_TICKS = 30  # after a hold the torques ramp up again at the rate limit (<= 
 # under CFS, with the machine shared, each loses up to 15 % of its ticks, and a controller that
 # loses ticks integrates its rolling angles (eq. psiall) over less time than the hand moved, so it
 # settles where phi misses beta_phi by 0.6-0.75 deg (measured at load 3; criterion 0.5 deg).
-HAND_OPTIONS, CONTROLLER_OPTIONS = "--fifo-priority 10 --cpu 1", "--fifo-priority 10 --cpu 0"
+CPUS = sorted(os.sched_getaffinity(0))
+PINNED = {"fake_hand": CPUS[-1], "hardware": CPUS[0]}
+OPTIONS = {side: f"--fifo-priority 10 --cpu {cpu}" for side, cpu in PINNED.items()}
 
 
 @dc.dataclass(frozen=True)
@@ -77,7 +80,7 @@ def deployed(tmp_path_factory):
             d = DEPLOYMENTS[name]
             out = tmp_path_factory.mktemp(name)
             script = deploy_commands(d.hand, d.controller, d.hand_seconds, d.controller_seconds,
-                                     RATE, LEAD_S, HAND_OPTIONS, CONTROLLER_OPTIONS)
+                                     RATE, LEAD_S, OPTIONS["fake_hand"], OPTIONS["hardware"])
             if d.record:
                 script = RECORD.format(lcm_bin=LCM_BIN, bin=BIN, deploy=script, rate=RATE,
                                        **dc.asdict(d))
@@ -130,6 +133,8 @@ def test_fake_hand_and_controller_processes_reach_the_equilibrium(deployed, name
     assert controller["safety_events"][0]["reason"] == "ok"
     assert controller["status_counts"]["rejected"] == 0
     assert controller["scenario"] == DEPLOYMENTS[name].controller
+    for side, loop in (("fake_hand", hand["loop"]), ("hardware", controller)):
+        assert loop["scheduling"] == {"policy": "fifo", "priority": 10, "cpus": [PINNED[side]]}
 
 
 def test_smg_deploy_meets_the_criteria_the_in_process_simulation_meets(deployed):
