@@ -283,8 +283,8 @@ class HandDriver(LeafSystem):
             else:
                 s[2], s[3], s[4] = mode, seq, t
                 s[6] += 1
-                target_q[:] = np.clip(self._position.Eval(context), self._limits.lower,
-                                      self._limits.upper)
+                target_q[:] = np.minimum(np.maximum(self._position.Eval(context),
+                                                    self._limits.lower), self._limits.upper)
                 target_tau[:] = self._torque.Eval(context)
         if self._estop.Eval(context)[0]:
             reason = Reason.ESTOP

@@ -53,8 +53,8 @@ def status_problem(msg: hand_status_t, joint_names) -> str | None:
         return "joint names or order differ"
     if any(len(a) != n for a in (msg.position, msg.velocity, msg.torque_measured)):
         return "array length differs from num_joints"
-    if not np.all(np.isfinite((msg.position, msg.velocity, msg.torque_measured))):
-        return "non-finite value"
+    if not math.isfinite(sum(msg.position) + sum(msg.velocity) + sum(msg.torque_measured)):
+        return "non-finite value"  # (a NaN or inf anywhere makes the sum so; cheaper per tick)
     if msg.mode not in MODES:
         return f"mode {msg.mode} out of range"
     return None
@@ -66,7 +66,7 @@ def command_problem(msg: hand_command_t, num_joints: int) -> str | None:
         return f"num_joints {msg.num_joints} != {num_joints}"
     if len(msg.position) != num_joints or len(msg.torque) != num_joints:
         return "array length differs from num_joints"
-    if not np.all(np.isfinite((msg.position, msg.torque))):
+    if not math.isfinite(sum(msg.position) + sum(msg.torque)):
         return "non-finite value"
     if msg.mode not in MODES:
         return f"mode {msg.mode} out of range"
