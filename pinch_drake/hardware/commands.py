@@ -97,8 +97,10 @@ def wait_for_status(lcm, channel: str, names, timeout: float):
     seen = []
 
     def handle(data):
+        if seen:  # still subscribed in the loop (pydrake cannot unsubscribe): no decoding there
+            return
         msg = hand_status_t.decode(data)
-        if not seen and status_problem(msg, names) is None:
+        if status_problem(msg, names) is None:
             seen.append(msg)
 
     lcm.Subscribe(channel, handle)

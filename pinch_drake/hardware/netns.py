@@ -28,17 +28,20 @@ def can_make_namespaces() -> bool:
 
 def deploy_commands(hand: str, controller: str, hand_seconds: float, controller_seconds: float,
                     rate: float, lead_s: float, hand_options: str = "",
-                    controller_options: str = "") -> str:
+                    controller_options: str = "", wrap=lambda side: "") -> str:
     """Shell lines that start ``fake-hand HAND``, then after ``lead_s`` wall seconds run
     ``hardware CONTROLLER`` to its end and wait for the hand; both at ``rate``, each with its
-    extra options (e.g. ``--fifo-priority 10 --cpu 1``). They write ``fake_hand.json`` and
-    ``hardware.json``, and their printed summaries as ``.txt``, in the working directory."""
+    extra options (e.g. ``--fifo-priority 10 --cpu 1``) and behind ``wrap(side)`` (a command
+    prefix, e.g. a profiler; side ``fake_hand`` or ``hardware``). They write ``fake_hand.json``
+    and ``hardware.json``, and their printed summaries as ``.txt``, in the working directory."""
     run = f"{BIN}/pinch-drake"
-    return (f"{run} fake-hand {hand} --duration {hand_seconds} --real-time-rate {rate} "
-            f"{hand_options} --json fake_hand.json > fake_hand.txt 2>&1 & HAND=$!\n"
+    return (f"{wrap('fake_hand')}{run} fake-hand {hand} --duration {hand_seconds} "
+            f"--real-time-rate {rate} {hand_options} --json fake_hand.json > fake_hand.txt 2>&1 "
+            "& HAND=$!\n"
             f"sleep {lead_s}\n"
-            f"{run} hardware {controller} --duration {controller_seconds} --real-time-rate {rate} "
-            f"{controller_options} --json hardware.json > hardware.txt 2>&1\n"
+            f"{wrap('hardware')}{run} hardware {controller} --duration {controller_seconds} "
+            f"--real-time-rate {rate} {controller_options} --json hardware.json > hardware.txt "
+            "2>&1\n"
             "wait $HAND\n")
 
 
