@@ -79,6 +79,9 @@ def test_recovery_is_the_time_after_each_pulse_until_the_joints_stay_still():
     # Still moving when the run ends: no recovery time at all.
     still_moving = log_of_speeds(scenario, t, np.where(t < 5.0, 1e-5, 0.1))
     assert _recovery(still_moving, pulses, 1e-3, 5.0)[1]["recovery_time_s"] is None
+    # Still again 3 s after the second pulse, but it had let go of the object.
+    broken = _recovery(log, pulses, 1e-3, 5.0, lost=5.1)
+    assert broken[1]["broke_grasp"] and not broken[1]["recovered"] and broken[0]["recovered"]
     assert pulse_end(pulses[0]) == pytest.approx(1.2)
 
 
@@ -98,7 +101,8 @@ def test_a_push_that_breaks_the_grasp_is_reported_and_fails(tmp_path, capsys):
     r = json.loads(report.read_text())
     assert r["verdict"] == "FAIL" and r["grasp_broken"] is True
     assert 0.1 < r["contact_lost_at_s"] < 0.25
-    assert r["recovered"] == [False] and r["pulses"][0]["peak_joint_speed"] > 1.0
+    assert r["recovered"] == [False] and r["pulses"][0]["broke_grasp"] is True
+    assert r["pulses"][0]["peak_joint_speed"] > 1.0
     assert figure.stat().st_size > 10_000
 
 

@@ -15,8 +15,8 @@ import dataclasses as dc
 import numpy as np
 
 from pinch_drake.analysis.equilibrium import equilibrium_series
-from pinch_drake.analysis.metrics import (compute_metrics, contact_lost_at, criteria,
-                                          slip_figures)
+from pinch_drake.analysis.metrics import (_joint_velocities, compute_metrics, contact_lost_at,
+                                          criteria, slip_figures)
 from pinch_drake.hand import scenario_hand
 from pinch_drake.scenario import (PerturbationConfig, PulseConfig, Scenario, ScenarioError,
                                   validate)
@@ -100,16 +100,13 @@ def _equilibrium_at(log: SimulationLog, eq, met: dict, k: int) -> dict:
             "converged": bool(all(ok[k] for ok in met.values()))}
 
 
-def _joint_velocities(log: SimulationLog) -> np.ndarray:
-    x = log.signals["finger_state"]
-    return x[x.shape[0] // 2:]
-
-
 def _recovery(log: SimulationLog, pulses: list[PulseConfig], threshold: float,
-              timeout: float) -> list[dict]:
+              timeout: float, lost: float | None = None) -> list[dict]:
     """Per pulse: the largest joint speed from its start to the next pulse, and how long after
     its end the joint speeds fell below ``threshold`` for good (until the next pulse's start or
-    the end of the run); recovered if that took at most ``timeout``."""
+    the end of the run); recovered if that took at most ``timeout`` and the grasp did not break
+    in between (a contact ``lost`` at that time [s]: joints at rest after letting go are no
+    recovery)."""
     speed = np.abs(_joint_velocities(log)).max(axis=0)
     out = []
     for k, pulse in enumerate(pulses):
@@ -122,6 +119,7 @@ def _recovery(log: SimulationLog, pulses: list[PulseConfig], threshold: float,
             recovery = None  # still moving when the window closed
         else:
             recovery = float(log.t[moving[-1] + 1] - end) if moving.size else 0.0
+        broke = lost is not None and pulse.start <= lost < until
         out.append({"start_s": pulse.start, "end_s": end, "magnitude_N": pulse.magnitude,
                     "direction": (np.asarray(pulse.direction) / np.linalg.norm(pulse.direction))
                     .tolist(),
@@ -129,12 +127,16 @@ def _recovery(log: SimulationLog, pulses: list[PulseConfig], threshold: float,
                     "body": pulse.body or scenario_hand(log.scenario).tip_body,
                     "peak_joint_speed": float(speed[during].max()) if during.any() else None,
                     "recovery_time_s": recovery,
-                    "recovered": recovery is not None and recovery <= timeout})
+                    "broke_grasp": broke,
+                    "recovered": recovery is not None and recovery <= timeout and not broke})
     return out
 
 
 def perturbation_report(log: SimulationLog) -> dict:
-    """The experiment's figures, from a run of a scenario with ``perturbation`` pulses."""
+    """The experiment's figures, from a run of a scenario with ``perturbation`` pulses: per
+    pulse its recovery, the equilibrium just before the first and at the end, lost contacts
+    from the grasp's start, slip and the friction ratio from the first pulse on, and the core
+    metrics."""
     from pinch_drake.analysis.commands import equilibrium_shift
 
     scenario = log.scenario
@@ -151,19 +153,23 @@ def perturbation_report(log: SimulationLog) -> dict:
     lost = contact_lost_at(log, grasp_start)
     losses = metrics.get("contact_losses", 0)
     broken = lost is not None or losses > 0
-    recovery = _recovery(log, pulses, c.joint_speed, scenario.perturbation.recovery_timeout)
+    recovery = _recovery(log, pulses, c.joint_speed, scenario.perturbation.recovery_timeout,
+                         lost)
     after = _equilibrium_at(log, eq, met, -1)
     on_manifold = (after["force_error_rel"] <= c.force_error_rel
                    and after["parallel_angle_deg"] <= c.parallel_angle_deg)
     reasons = []
     if broken:
-        at = lost if lost is not None else grasp_start
-        culprit = [k + 1 for k, p in enumerate(pulses) if p.start <= at]
-        reasons.append(f"the grasp broke: a fingertip lost contact at t = {at:.3f} s"
-                       + (f" (after pulse {culprit[-1]})" if culprit else "")
-                       + (f"; the hand re-closed {losses} times" if losses else ""))
+        parts = []
+        if lost is not None:
+            culprit = [k + 1 for k, p in enumerate(pulses) if p.start <= lost]
+            parts.append(f"a fingertip lost contact at t = {lost:.3f} s"
+                         + (f" (after pulse {culprit[-1]})" if culprit else ""))
+        if losses:
+            parts.append(f"contact lost while grasping, the hand re-closed (x{losses})")
+        reasons.append("the grasp broke: " + "; ".join(parts))
     for k, r in enumerate(recovery):
-        if not r["recovered"]:
+        if not r["recovered"] and not r["broke_grasp"]:
             reasons.append(f"pulse {k + 1}: joint speeds not below {c.joint_speed:g} rad/s "
                            + ("before the next pulse or the end of the run"
                               if r["recovery_time_s"] is None else
@@ -192,7 +198,7 @@ def perturbation_report(log: SimulationLog) -> dict:
         "object_pose_change": {"position_mm": shift["object_position_mm"],
                                "rotation_deg": shift["object_rotation_deg"]},
         "tip_position_change_mm": shift["tip_positions_mm"],
-        **slip_figures(log, grasp_start),
+        **slip_figures(log, pulses[0].start),
         "metrics": metrics,
     }
 
@@ -234,7 +240,7 @@ def plot_perturbation(result: PerturbationResult, path: str) -> None:
                          color="tab:red")
         if pulse["recovery_time_s"] is not None:
             axes[1].axvline(pulse["end_s"] + pulse["recovery_time_s"], color="tab:green",
-                            lw=0.8, ls="--")
+                            lw=0.8, ls="--", label="recovered" if k == 0 else None)
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=4)
