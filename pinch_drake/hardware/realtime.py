@@ -14,7 +14,10 @@ import numpy as np
 
 from pinch_drake.output import UserError
 
-CATCH_UP = 10  # periods a late tick catches up at most (hardware/README.md, "Real time")
+# Periods a late tick catches up at most: the controller's stale-status limit (5 control periods);
+# longer bursts hold the exchange of messages back for longer than the guards allow, and a loop
+# that cannot keep up would spend every tick in one (hardware/README.md, "Real time").
+CATCH_UP = 5
 SPIN = 0.0003  # s: sleep until this close to a tick, then spin (wake-up latency p99 0.1-0.2 ms
 #                 under SCHED_FIFO on this machine, a few ms without)
 _TIMER_ABSTIME = 1
