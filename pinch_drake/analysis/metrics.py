@@ -13,6 +13,10 @@ from pinch_drake.station.sim import analysis_plant
 CONTACT_LOSS_TIME = 0.01  # s without force on a tip that counts as a lost contact
 SLIP_SPEED = 1e-3  # m/s: a loaded tip sliding on the object faster than this for SLIP_TIME slips
 SLIP_TIME = 0.01  # s (the sim station's stuck contacts creep at about 1e-4 m/s)
+# A tip pushing less than this fraction of f_d is letting go: its friction ratio is not counted
+# (the sim's lagged friction bounds f_t by the previous step's f_n, so a contact that opens
+# within a step shows ratios far above mu).
+LOADED_FORCE = 0.05
 
 
 def _joint_velocities(log: SimulationLog) -> np.ndarray:
@@ -112,12 +116,13 @@ def slip_speeds(log: SimulationLog, samples=None) -> np.ndarray:
 
 def friction_ratio(log: SimulationLog) -> np.ndarray:
     """|f_t| / f_n of each tip's contact force (2 x T), split along the contact normals of the
-    plant's contact results (sim station: ``contact_normal_forces``); 0 where a tip pushes
-    nothing. Sliding needs it at the friction coefficient (``contact.friction``)."""
+    plant's contact results (sim station: ``contact_normal_forces``); 0 where a tip pushes less
+    than LOADED_FORCE f_d. Sliding needs it at the friction coefficient (``contact.friction``)."""
     f_n = log.signals["contact_normal_forces"]
     f = log.signals["contact_forces"].reshape(2, 3, -1)
     f_t = np.sqrt(np.maximum(np.sum(f * f, axis=1) - f_n**2, 0.0))
-    return np.divide(f_t, f_n, out=np.zeros_like(f_n), where=f_n > 0)
+    loaded = f_n >= LOADED_FORCE * log.scenario.controller.f_d
+    return np.divide(f_t, f_n, out=np.zeros_like(f_n), where=loaded)
 
 
 def slip_figures(log: SimulationLog, start: float = 0.0) -> dict:
