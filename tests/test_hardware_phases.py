@@ -46,9 +46,10 @@ def test_closing_switches_to_torque_once_both_tips_touch(peer):
     t_hand = np.arange(distance.shape[1]) * LOG_PERIOD
     both = t_hand[np.argmax(np.all(distance <= 0, axis=0))]
     t_switch = peer.commands[switch].seq * PERIOD
-    # Flags come with the tactile poses (every tactile_pose_period), then must hold for the
-    # debounce; a tick each way for the wire.
-    latest = both + CONFIG.tactile_pose_period + peer.scenario.phases.contact_debounce + 3 * PERIOD
+    # Flags come with the tactile poses (every tactile_pose_period, sensor i's (2 i - 1) periods
+    # into it), then must hold for the debounce; a tick each way for the wire.
+    latest = (both + CONFIG.tactile_pose_period + 3 * PERIOD + peer.scenario.phases.contact_debounce
+              + 2 * PERIOD)
     print(f"both tips touch at {both:.3f} s, first torque command at {t_switch:.3f} s")
     assert both < t_switch <= latest
     phase = peer.controller_log("phase")[:, -1]

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses as dc
+import errno
 import gc
 import os
 import time
@@ -36,7 +37,7 @@ def sleep_until(deadline: float) -> None:
     seconds = int(deadline)
     request = _Timespec(seconds, int((deadline - seconds) * 1e9))
     while _libc.clock_nanosleep(time.CLOCK_MONOTONIC, _TIMER_ABSTIME, ctypes.byref(request),
-                                None) == 4:  # EINTR
+                                None) == errno.EINTR:
         pass
 
 
