@@ -48,6 +48,8 @@ def _tangents(n_z, y_ref) -> list:
     """[t_x, t_y] of ``tangents_from_normal`` as 6 floats, from float sequences: on 3-vectors
     Python floats are several times faster than numpy (this runs in every controller step)."""
     nn = math.sqrt(n_z[0] * n_z[0] + n_z[1] * n_z[1] + n_z[2] * n_z[2])
+    if not 0.0 < nn < math.inf:
+        raise ValueError(f"contact normal {list(n_z)} is zero or not finite: no contact frame")
     n = (n_z[0] / nn, n_z[1] / nn, n_z[2] / nn)
     k = y_ref[0] * n[0] + y_ref[1] * n[1] + y_ref[2] * n[2]
     t = (y_ref[0] - k * n[0], y_ref[1] - k * n[1], y_ref[2] - k * n[2])

@@ -123,6 +123,13 @@ def test_normal_along_hand_y_is_rejected():
         contact_frames.tangents_from_normal(np.array([0.0, -2.0, 0.0]), contact_frames.HAND_Y)
 
 
+@pytest.mark.parametrize("n_z", [[0.0, 0.0, 0.0], [np.nan, 0.0, 1.0], [1e200, 0.0, 1e200]])
+def test_zero_or_non_finite_normal_is_rejected(n_z):
+    """A zero, NaN or overflowing normal is a ValueError naming it, not a division error."""
+    with pytest.raises(ValueError, match="zero or not finite"):
+        contact_frames.tangents_from_normal(np.array(n_z), contact_frames.HAND_Y)
+
+
 def test_pack_and_unpack_are_inverse():
     """The 12-vector layout is [t_x1, t_y1, t_x2, t_y2]."""
     parts = [np.arange(3.0) + 3 * k for k in range(4)]
