@@ -102,6 +102,13 @@ def test_a_grasp_that_keeps_drifting_is_reported_as_not_holding(quick):
         g["joint_speed_windows"].update(middle=1e-4, end=1e-8)  # settling after all
     summary = _sections(results_markdown(drifting))["## Summary"]
     assert re.search(r"\| Fig\. qdot \(sim\) \|.*\| holds \|", summary)
+    sim = drifting["grasps"]["trapezoid"]["sim"]
+    sim["joint_speed_windows"].update(middle=1e-4, end=1e-4)
+    sim["slip_speed_m_s"] = [3e-5, 1e-4]
+    assert "trapezoid (sim): its tips still slide on the object at 1e-04 m/s" in \
+        results_markdown(drifting)
+    sim["slip_speed_m_s"] = [1e-9, 1e-9]  # drifting without sliding: no creep to blame
+    assert "trapezoid (sim): its tips still slide" not in results_markdown(drifting)
 
 
 def test_out_that_is_a_file_is_a_one_line_error(tmp_path, capsys):

@@ -35,7 +35,8 @@ def _commit() -> str:
                                  check=True).stdout.splitlines()
     except (OSError, subprocess.SubprocessError):
         return "unknown (not a git checkout)"
-    return head + (f" with {len(changed)} changed tracked files" if changed else "")
+    return head + (f" with uncommitted changes in {len(changed)} tracked file(s)" if changed
+                   else "")
 
 
 def _command_line(args) -> str:

@@ -13,6 +13,7 @@ STATIONS = {"sim": "sim station (MultibodyPlant, compliant point contact)",
             "reference": "reference station (the paper's rigid rolling model)"}
 AT_REST = 1e-6  # rad/s: joints slower than this at the end are at rest
 DECAY = 0.1  # a settling grasp's joint speed falls below this fraction between the windows
+SLIP_CREEP = 1e-6  # m/s: tips sliding faster than this on the object at the end are not rolling
 PAPER_MAE = {"sensor1": {"z_mm": 0.05, "roll_deg": 0.22, "pitch_deg": 0.18},
              "sensor2": {"z_mm": 0.08, "roll_deg": 0.45, "pitch_deg": 0.38}}
 PAPER_ACCURACY = {"z_mm": 0.1, "roll_deg": 0.5, "pitch_deg": 0.5}  # "typically below"
@@ -83,6 +84,19 @@ def _equilibrium_verdict(g: dict) -> tuple[bool, str]:
     return False, "; ".join(problems)
 
 
+def _creep_note(results: dict, name: str, station: str) -> str:
+    """Why a sim-station run still moves when the rigid model's run of the same object settles,
+    where its tips still slide on the object; "" otherwise."""
+    g, rigid = results["grasps"][name][station], results["grasps"][name]["reference"]
+    slip = max(g["slip_speed_m_s"])
+    if station != "sim" or _settled(g) or not _settled(rigid) or slip < SLIP_CREEP:
+        return ""
+    return (f"{name} (sim): its tips still slide on the object at {slip:.0e} m/s at the end, "
+            f"while the reference station (rolling without slip, assumption ii) settles the same "
+            f"grasp: consistent with the creep of the sim's regularised friction under load "
+            f"(README, 'Plant step 0.1 ms')")
+
+
 def _grasp_runs(results: dict):
     for name in OBJECT_NAMES:
         for station in STATIONS:
@@ -111,7 +125,9 @@ def _sys00(results: dict) -> tuple[list[Claim], list[str]]:
         "Fig. sys00", "each grasp reaches an equilibrium (bottom row)",
         "; ".join(f"{name} {station}: {text}" for name, station, _, text in verdicts),
         not unsettled, "every run settles on both stations" if not unsettled else
-        "no equilibrium reached by the end of the run for " + ", ".join(unsettled))
+        "; ".join(["no equilibrium reached by the end of the run for " + ", ".join(unsettled)]
+                  + [note for name, station, _ in runs
+                     if (note := _creep_note(results, name, station))]))
     rows = ["| object | station | t1t2 vs c1c2: start -> end | grasp force (contact results) | "
             "settle time | joint speed: sixth tenth / last tenth | object speed | beta psi / phi "
             "residual | slip |", "|---|---|---|---|---|---|---|---|---|"]
@@ -149,11 +165,12 @@ def _qdot(results: dict) -> list[Claim]:
                             f"(criterion {100 * c['force_error_rel']:g} %)")
         if not v_ok:
             problems.append(_equilibrium_verdict(g)[1])
+            problems.append(_creep_note(results, "trapezoid", station))
         claims.append(Claim(
             f"Fig. qdot ({station})", "trapezoid: joint and object velocities converge to zero and the grasp "
                          "force to f_d = 4 N", ours, f_ok and v_ok,
             "both within the convergence criteria and the joints at rest or still slowing"
-            if f_ok and v_ok else "; ".join(problems)))
+            if f_ok and v_ok else "; ".join(p for p in problems if p)))
     return claims
 
 
@@ -212,6 +229,10 @@ def _frame_error(results: dict) -> tuple[list[Claim], list[str]]:
         problems.append(_equilibrium_verdict(g)[1])
     if not _settled(base):
         problems.append("the run without error does not settle either (Fig. qdot, reference)")
+    elif not settled:
+        problems.append(f"the run without error settles (joints "
+                        f"{base['joint_speed_windows']['end']:.0e} rad/s at the end): the "
+                        f"drift comes with the error")
     holds = conditions and settled
     claim = Claim("Fig. sysfp090err", "with 30 / 15 deg errors in the measured contact "
                                       "orientations the grasp converges to a different "
@@ -241,12 +262,13 @@ def _tactile(results: dict) -> tuple[list[Claim], list[str]]:
                                  "sensor 1 0.05 / 0.22 / 0.18, sensor 2 0.08 / 0.45 / 0.38)",
         "; ".join(f"sensor {s[-1]}: {t[s]['mae']['z_mm']:.3f} mm, {t[s]['mae']['roll_deg']:.3f}"
                   f" deg, {t[s]['mae']['pitch_deg']:.3f} deg ({t[s]['n_test']} held-out presses, "
-                  f"seed {t[s]['test_seed']}, {t[s]['weights']} weights)" for s in sensors),
+                  f"seed {t[s]['test_seed']}; weights {t[s]['weights']})" for s in sensors),
         not above,
         ("below the paper's bounds" if not above else "at or above 0.1 mm / 0.5 deg: "
          + ", ".join(above))
         + ("; " + ("below the paper's own numbers on every component" if not worse else
                    "above the paper's number for " + ", ".join(worse)))
+        + "".join(_retrained_note(s, t[s]) for s in sensors if "shipped_mae" in t[s])
         + ". Our presses are rendered (pinch_drake/tactile/render.py): a flat indenter at "
           "exactly the labelled pose with per-frame camera noise, without a real TacTip's gel "
           "hysteresis, lighting drift or the robot arm's pose error")
@@ -278,6 +300,15 @@ def _tactile(results: dict) -> tuple[list[Claim], list[str]]:
             rows.append(f"| {s[-1]} | shipped, on the same presses | | | | MAE "
                         f"{m['z_mm']:.3f} mm, {m['roll_deg']:.3f} deg, {m['pitch_deg']:.3f} deg |")
     return [accuracy, outliers], rows
+
+
+def _retrained_note(sensor: str, t: dict) -> str:
+    """The retrained network against the shipped one on the same presses, and how its training
+    ended (a time cap ends it early on a loaded machine)."""
+    ours, shipped, tr = t["mae"], t["shipped_mae"], t["training"]
+    return (f"; sensor {sensor[-1]} retrained / shipped on the same presses: "
+            + ", ".join(f"{ours[k]:.3f} / {shipped[k]:.3f} {UNITS[k]}" for k in UNITS)
+            + f", the retraining ran {tr['epochs']} epochs ({tr['stopped']})")
 
 
 def _deepcnn(results: dict) -> tuple[list[Claim], list[str]]:
