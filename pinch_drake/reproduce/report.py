@@ -9,8 +9,7 @@ from __future__ import annotations
 import dataclasses as dc
 
 OBJECT_NAMES = ("cube", "trapezoid", "sphere")
-STATIONS = {"sim": "sim station (MultibodyPlant, compliant point contact)",
-            "reference": "reference station (the paper's rigid rolling model)"}
+STATIONS = ("sim", "reference")  # MultibodyPlant with compliant contact; the paper's rigid model
 AT_REST = 1e-6  # rad/s: joints slower than this at the end are at rest
 DECAY = 0.1  # a settling grasp's joint speed falls below this fraction between the windows
 SLIP_CREEP = 1e-6  # m/s: tips sliding faster than this on the object at the end are not rolling
