@@ -21,7 +21,8 @@ import numpy as np
 
 from pydrake.math import RollPitchYaw
 
-from pinch_drake.analysis.metrics import compute_metrics, contact_lost_at, slip_figures
+from pinch_drake.analysis.metrics import (_joint_velocities, compute_metrics, contact_lost_at,
+                                          slip_figures)
 from pinch_drake.hand import scenario_hand
 from pinch_drake.scenario import Scenario, validate
 from pinch_drake.simulation import SimulationError, SimulationLog, simulate
@@ -121,8 +122,7 @@ def payload_trial(scenario: Scenario, mass: float, f_d: float,
             "contact_lost_at_s": events["lost_contact"],
             "drop_mm": 1e3 * float(fall.max()),
             "sink_speed_mm_s": 1e3 * float((z[end][0] - z[-1]) / (log.t[-1] - log.t[end][0])),
-            "final_joint_speed_max": float(np.abs(
-                log.signals["finger_state"][log.signals["finger_state"].shape[0] // 2:, -1]).max()),
+            "final_joint_speed_max": float(np.abs(_joint_velocities(log)[:, -1]).max()),
             "wall_time_s": log.wall_time_s}
 
 
