@@ -60,11 +60,13 @@ def levels(records: list[dict], factor: str) -> list[tuple[str, float | None, li
 
 def _stats(records: list[dict]) -> dict:
     """Counts by status, the convergence rate, settle times of the converged runs and final
-    force errors of the runs that ran to the end."""
+    force errors of the runs that held the object to the end (a lost contact's 100 % is counted
+    as broken, not as a force error)."""
     n = len(records)
     status = {s: sum(r["status"] == s for r in records) for s in STATUSES}
     settle = [r["metrics"]["settle_time_s"] for r in records if r["status"] == "converged"]
-    force = [r["metrics"]["force_error_rel"] for r in records if r["metrics"] is not None]
+    force = [r["metrics"]["force_error_rel"] for r in records
+             if r["status"] in ("converged", "not_converged")]
     return {
         "runs": n, "status": status, "converged": status["converged"],
         "convergence_rate": status["converged"] / n if n else None,
@@ -106,7 +108,9 @@ def _lost(record: dict) -> str | None:
 
 def failure_region(records: list[dict], factors: list[str]) -> dict | None:
     """The share of runs that do not converge over the two factors whose levels change the
-    convergence rate most (or over one, if only one varies)."""
+    convergence rate most (or over one, if only one varies). The start angle is a candidate only
+    when no factor of the spec varies: it depends on the object, so it would confound it."""
+    factors = [f for f in factors if f != START_ANGLE] or factors
     spread = {}
     for f in factors:
         rates = [_stats(g)["convergence_rate"] for _, _, g in levels(records, f)]
@@ -187,7 +191,8 @@ def markdown(summary: dict, name: str, figures: list[str]) -> str:
                f"{k.replace('_', ' ')}: {v}" for k, v in s["status"].items()) + ".",
            f"Settle time of the converged runs: median {_fmt(s['settle_time_s']['median'])} s, "
            f"max {_fmt(s['settle_time_s']['max'])} s. Final force error |f| vs f_d of the runs "
-           f"that ran to the end: median {_fmt(s['force_error_rel']['median'], 100, 3)} %, max "
+           f"that held the object to the end: median "
+           f"{_fmt(s['force_error_rel']['median'], 100, 3)} %, max "
            f"{_fmt(s['force_error_rel']['max'], 100, 3)} %.", ""]
     if s["failed_criteria"]:
         out += ["Criteria not met at the end by the runs that did not converge: " + ", ".join(
