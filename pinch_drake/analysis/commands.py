@@ -49,14 +49,19 @@ def cmd_verify_passivity(args) -> int:
         print(f"FAIL: {scenario.name} on the {args.station} station: {e}; no results written",
               file=sys.stderr)
         return EXIT_FAILED
-    print(_summary(result.report))
+    from pinch_drake.analysis.plots import plot_passivity
+
+    _write_results(args, result, _summary(result.report), plot_passivity)
+    return 0 if result.passed else EXIT_FAILED
+
+
+def _write_results(args, result, summary: str, plot) -> None:
+    """Prints the summary and writes ``--json`` (the report) and ``--plot`` (``plot(result, path)``)."""
+    print(summary)
     if args.json:
         write_json(args.json, result.report)
     if args.plot:
-        from pinch_drake.analysis.plots import plot_passivity
-
-        write_atomically(args.plot, lambda tmp: plot_passivity(result, tmp))
-    return 0 if result.passed else EXIT_FAILED
+        write_atomically(args.plot, lambda tmp: plot(result, tmp))
 
 
 def equilibrium_shift(baseline, perturbed) -> dict:
@@ -203,13 +208,9 @@ def cmd_perturbation(args) -> int:
     except SimulationError as e:
         print(f"FAIL: {scenario.name}: {e}; no results written", file=sys.stderr)
         return EXIT_FAILED
-    print(_perturbation_summary(result.report))
-    if args.json:
-        write_json(args.json, result.report)
-    if args.plot:
-        from pinch_drake.analysis.perturbation import plot_perturbation
+    from pinch_drake.analysis.perturbation import plot_perturbation
 
-        write_atomically(args.plot, lambda tmp: plot_perturbation(result, tmp))
+    _write_results(args, result, _perturbation_summary(result.report), plot_perturbation)
     if not result.passed:
         print(f"pinch-drake: {scenario.name}: {'; '.join(result.report['reasons'])}",
               file=sys.stderr)
