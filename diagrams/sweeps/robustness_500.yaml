@@ -10,7 +10,7 @@
 # (joints 1e-2 rad/s, object 2e-3 m/s and 2e-2 rad/s). Force error <= 2 %, t1t2/c1c2 <= 0.5 deg
 # and beta residuals <= 0.5 deg stay as in issue #2. "Converged" means: at the equilibrium, and
 # still, within 6 s (the nominal cube settles in 3.0 s, the ellipsoid in 5.1 s at 1 ms; jittered
-# trapezoids take ~22 s at 0.1 ms, so most count as not converged here).
+# trapezoids take up to 27 s at 0.1 ms, benchmarks/results/convergence_tip3mm_object3deg.json).
 base: sim_cube
 duration: 6.0
 plant_time_step: 0.001
