@@ -6,7 +6,7 @@ default hand, while `lcm-logger` records the bus, and the Shadow Modular Grasper
 paper's hardware gains (sim_smg_cube's hand side, hardware_smg's controller side, 10 N). The cube's
 recording is then replayed with `lcm-logplayer` into a second `hardware` process, whose commands
 are compared with the recorded ones (matched by status_seq); the SMG's equilibrium is compared
-with the in-process simulation of the same scenario. Both run at --real-time-rate 0.5: this
+with the in-process simulation of the same scenario. The cube runs at --real-time-rate 0.5 and the SMG at 0.25: this
 2-core machine is shared and cannot hold the two loops at 1 kHz of wall time
 (benchmarks/bench_hardware_loop.py measures that).
 """
@@ -47,10 +47,13 @@ class Deployment:
     hand_seconds: float
     controller_seconds: float
     record: bool = False  # record the session, then replay it into a second controller
+    rate: float = RATE  # --real-time-rate of both processes
 
 
 DEPLOYMENTS = {"cube": Deployment("sim_cube", "sim_cube", 8.0, 6.5, record=True),
-               "smg": Deployment("sim_smg_cube", "hardware_smg", 6.5, 5.0)}
+               # A quarter of real time: the SMG's 10 N grasp is the one whose rolling angles a
+               # lost tick throws off most (1.6 deg of beta_phi at half real time, load 5).
+               "smg": Deployment("sim_smg_cube", "hardware_smg", 8.0, 6.5, rate=0.25)}
 SMG_IN_PROCESS_SECONDS = 4.0  # sim_smg_cube settles in 2.9 s in process
 
 RECORD = """
@@ -80,10 +83,9 @@ def deployed(tmp_path_factory):
             d = DEPLOYMENTS[name]
             out = tmp_path_factory.mktemp(name)
             script = deploy_commands(d.hand, d.controller, d.hand_seconds, d.controller_seconds,
-                                     RATE, LEAD_S, OPTIONS["fake_hand"], OPTIONS["hardware"])
+                                     d.rate, LEAD_S, OPTIONS["fake_hand"], OPTIONS["hardware"])
             if d.record:
-                script = RECORD.format(lcm_bin=LCM_BIN, bin=BIN, deploy=script, rate=RATE,
-                                       **dc.asdict(d))
+                script = RECORD.format(lcm_bin=LCM_BIN, bin=BIN, deploy=script, **dc.asdict(d))
             run_in_namespace(script, out, timeout=120)
             done[name] = out
         return done[name]
