@@ -26,54 +26,96 @@ Two conventions, for two uses:
 
 from __future__ import annotations
 
-import math
-
+import numba
 import numpy as np
 
 HAND_Y = np.array([0.0, 1.0, 0.0])
 FINGER_Y = (HAND_Y, -HAND_Y)  # each finger's base y axis in the hand frame (see hand.FINGER_MOUNTS)
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for 3-vectors (np.cross costs ten times more on one pair)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+_TANGENT_ERRORS = ("contact normal {} is zero or not finite: no contact frame",
+                   "contact normal {} is parallel to the tangent reference axis: t_y is undefined")
 
 
-def _cross(a, b) -> tuple:
+@numba.njit(cache=True)
+def cross3(a, b) -> tuple:
+    """a x b as a tuple, for compiled code: 3-vectors on the stack, not the heap."""
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-def _tangents(n_z, y_ref) -> list:
-    """[t_x, t_y] of ``tangents_from_normal`` as 6 floats, from float sequences: on 3-vectors
-    Python floats are several times faster than numpy (this runs in every controller step)."""
-    nn = math.sqrt(n_z[0] * n_z[0] + n_z[1] * n_z[1] + n_z[2] * n_z[2])
-    if not 0.0 < nn < math.inf:
-        raise ValueError(f"contact normal {list(n_z)} is zero or not finite: no contact frame")
+@numba.njit(cache=True)
+def cross(a, b):
+    """a x b for 3-vectors, compiled (np.cross costs ten times more on one pair)."""
+    c = cross3(a, b)
+    return np.array([c[0], c[1], c[2]])
+
+
+@numba.njit(cache=True)
+def _tangents(n_z, y_ref, out, offset) -> int:
+    """Write [t_x, t_y] of ``tangents_from_normal`` into ``out[offset:offset + 6]``; the status
+    0, 1 (n_z zero or not finite) or 2 (n_z parallel to y_ref). Compiled, like ``mirror_status``:
+    on 3-vectors numpy's per-call overhead would be the whole cost of a controller step."""
+    nn = np.sqrt(n_z[0] * n_z[0] + n_z[1] * n_z[1] + n_z[2] * n_z[2])
+    if not (nn > 0.0 and nn < np.inf):
+        return 1
     n = (n_z[0] / nn, n_z[1] / nn, n_z[2] / nn)
     k = y_ref[0] * n[0] + y_ref[1] * n[1] + y_ref[2] * n[2]
     t = (y_ref[0] - k * n[0], y_ref[1] - k * n[1], y_ref[2] - k * n[2])
-    norm = math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+    norm = np.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
     if norm < 1e-6:
-        raise ValueError("contact normal is parallel to the tangent reference axis: t_y is undefined")
+        return 2
     t_y = (t[0] / norm, t[1] / norm, t[2] / norm)
-    return [*_cross(t_y, n), *t_y]
+    t_x = cross3(t_y, n)
+    for i in range(3):
+        out[offset + i] = t_x[i]
+        out[offset + 3 + i] = t_y[i]
+    return 0
+
+
+def _raise(status: int, n_z: np.ndarray) -> None:
+    raise ValueError(_TANGENT_ERRORS[status - 1].format(list(n_z)))
 
 
 def tangents_from_normal(n_z: np.ndarray, y_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(t_x, t_y): t_y is y_ref projected on the plane normal to n_z, t_x = t_y x n_z."""
-    t = np.array(_tangents(n_z.tolist(), y_ref.tolist()))
+    t = np.empty(6)
+    n_z = np.asarray(n_z, dtype=float)
+    status = _tangents(n_z, np.asarray(y_ref, dtype=float), t, 0)
+    if status:
+        _raise(status, n_z)
     return t[0:3], t[3:6]
+
+
+@numba.njit(cache=True)
+def mirror_status(frames, t1t2, reference, out) -> int:
+    """``mirror_frames`` compiled, for the controller's step: writes the 12 frames into ``out``
+    and returns 0, or 2 (finger - 1) + the status of ``_tangents`` on that finger's normal."""
+    k = reference[0] * t1t2[0] + reference[1] * t1t2[1] + reference[2] * t1t2[2]
+    u = (reference[0] - k * t1t2[0], reference[1] - k * t1t2[1], reference[2] - k * t1t2[2])
+    status = _tangents(cross3(frames[0:3], frames[3:6]), u, out, 0)
+    if status:
+        return status
+    status = _tangents(cross3(frames[6:9], frames[9:12]), (-u[0], -u[1], -u[2]), out, 6)
+    return 2 + status if status else 0
+
+
+def raise_mirror_status(status: int, frames: np.ndarray) -> None:
+    """The ValueError of a non-zero ``mirror_status``, naming the finger and its normal."""
+    finger = 1 + (status - 1) // 2
+    n_z = normal(frames[6 * finger - 6:6 * finger - 3], frames[6 * finger - 3:6 * finger])
+    raise ValueError(f"finger {finger}: "
+                     + _TANGENT_ERRORS[(status - 1) % 2].format(n_z.tolist()))
 
 
 def mirror_frames(frames: np.ndarray, t1t2: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """The controller frames [t_x1, t_y1, t_x2, t_y2]: the normals of ``frames`` (any tangents),
     tangents from +-u, u = ``reference`` orthogonalised against the unit vector ``t1t2``."""
-    f, v, r = frames.tolist(), t1t2.tolist(), reference.tolist()
-    k = r[0] * v[0] + r[1] * v[1] + r[2] * v[2]
-    u = (r[0] - k * v[0], r[1] - k * v[1], r[2] - k * v[2])
-    return np.array(_tangents(_cross(f[0:3], f[3:6]), u)
-                    + _tangents(_cross(f[6:9], f[9:12]), (-u[0], -u[1], -u[2])))
+    frames, out = np.asarray(frames, dtype=float), np.empty(12)
+    status = mirror_status(frames, np.asarray(t1t2, dtype=float),
+                           np.asarray(reference, dtype=float), out)
+    if status:
+        raise_mirror_status(status, frames)
+    return out
 
 
 def pack(t_x1, t_y1, t_x2, t_y2) -> np.ndarray:

@@ -9,8 +9,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from pinch_drake.control import PinchController
-from pinch_drake.hand import JOINTS_PER_FINGER, NUM_JOINTS, make_finger_plant, tip_frames
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from pinch_drake.control import PinchController, step_kernel
+from pinch_drake.hand import (JOINTS_PER_FINGER, NUM_JOINTS, SIM_HAND, make_finger_plant,
+                              make_hand, tip_frames)
 from pinch_drake.scenario import ControllerConfig
 
 CONFIG = ControllerConfig(f_d=3.7, K_v=[0.05, 0.06, 0.07, 0.08], r=0.015, control_period=0.002)
@@ -310,3 +313,25 @@ def test_damping_term_is_minus_K_v_per_joint(controller, kin):
     delta = (torques(controller, q, v, frames, rolling)
              - torques(controller, q, np.zeros(NUM_JOINTS), frames, rolling))
     np.testing.assert_allclose(delta, -np.tile(CONFIG.K_v, 2) * v, atol=1e-12)
+
+
+@pytest.mark.parametrize("hand", [SIM_HAND, make_hand("smg", ("F2", "F3"))], ids=lambda h: h.name)
+def test_compiled_tip_kinematics_match_the_plant(hand):
+    """step_kernel's Jacobians and tip positions, from the chains it reads off the plant, against
+    the plant's own CalcJacobianSpatialVelocity and tip poses at random joint angles."""
+    plant, instances = make_finger_plant(hand)
+    frames = tip_frames(plant, instances)
+    chains = step_kernel.tip_chains(plant, frames)
+    context = plant.CreateDefaultContext()
+    world = plant.world_frame()
+    rng = np.random.default_rng(11)
+    for _ in range(N_RANDOM):
+        q = rng.uniform(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits())
+        plant.SetPositions(context, q)
+        J, p = np.zeros((12, plant.num_velocities())), np.empty((2, 3))
+        step_kernel.tip_kinematics(q, chains.joints, chains.index, chains.tip, J, p)
+        for i, frame in enumerate(frames):
+            np.testing.assert_allclose(J[6 * i:6 * i + 6], plant.CalcJacobianSpatialVelocity(
+                context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world), atol=1e-12)
+            np.testing.assert_allclose(p[i], frame.CalcPoseInWorld(context).translation(),
+                                       atol=1e-12)

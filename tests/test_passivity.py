@@ -25,10 +25,9 @@ REPORT_KEYS = {"station", "V0", "V_end", "max_dVdt", "energy_residual_rel",
 class FlippedDamping(PinchController):
     """Eq. (control) with the sign of -K_v q' flipped: the joints are driven, not damped."""
 
-    def _calc_torques(self, context, output):
-        super()._calc_torques(context, output)
-        v = self._state_port.Eval(context)[NUM_JOINTS:]
-        output.SetFromVector(output.value() + 2 * self._K_v * v)
+    def __init__(self, config, hand):
+        super().__init__(config, hand)
+        self._params[5:] *= -1.0  # [f_d, r, reference axis (3), K_v]: see step_kernel.step
 
 
 def cli(*args, timeout=300):

@@ -1,3 +1,3 @@
-from pinch_drake.control.pinch_controller import PinchController, controller_torques
+from pinch_drake.control.pinch_controller import PinchController
 
-__all__ = ["PinchController", "controller_torques"]
+__all__ = ["PinchController"]

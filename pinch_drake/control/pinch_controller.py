@@ -6,44 +6,12 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from pinch_drake import contact_frames
+from pinch_drake.control import step_kernel
 from pinch_drake.hand import SIM_HAND, Hand, make_finger_plant, tip_frames
 from pinch_drake.scenario import ControllerConfig
-
-
-_ORIGIN = np.zeros(3)
-
-
-def controller_torques(v, J_tips, p_tips, frames, rolling, f_d, K_v, r):
-    """Eq. (control) for both fingers, from tip kinematics.
-
-    v: [v1; v2]; J_tips: the 12 x n stack of the tips' spatial-velocity Jacobians
-    [J_w1; J_v1; J_w2; J_v2]; p_tips: (p_t1, p_t2); frames: the 12-vector [t_x1, t_y1, t_x2, t_y2];
-    rolling: the rolling angles [phi1, phi2, psi1, psi2]. Returns u = [u1; u2].
-    """
-    phi1, phi2, psi1, psi2 = rolling
-    a = -r * f_d * math.sin(psi1 - psi2)  # eq. (psiall)
-    b = r * f_d * math.sin(phi2 - phi1)
-    d = p_tips[1] - p_tips[0]
-    force = (f_d / math.sqrt(d @ d)) * d  # f_d t1t2
-    # (-1)^i: finger 1 pushes along +t1t2, finger 2 along -t1t2; the rolling terms are the torques
-    # -r f_d [(-1)^(i+1) t_xi sin(psi) - t_yi sin(phi)] on each tip, as spatial forces [tau; f].
-    # Written into one buffer: on 3-vectors numpy's per-call overhead is the whole cost.
-    wrenches = np.empty(12)
-    wrenches[0:3] = a * frames[0:3] + b * frames[3:6]
-    wrenches[3:6] = force
-    wrenches[6:9] = b * frames[9:12] - a * frames[6:9]
-    wrenches[9:12] = -force
-    return wrenches @ J_tips - K_v * v
-
-
-def rolling_rates(v, J_tips, frames) -> np.ndarray:
-    """[phi1', phi2', psi1', psi2'] = [t_y1.w_t1, -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]."""
-    w1, w2 = J_tips[0:3] @ v, J_tips[6:9] @ v
-    return np.array([frames[3:6] @ w1, -(frames[9:12] @ w2), frames[0:3] @ w1, frames[6:9] @ w2])
 
 
 class PinchController(LeafSystem):
@@ -63,10 +31,13 @@ class PinchController(LeafSystem):
     Of the measured ``contact_frames`` only the normals n_zi = t_xi x t_yi are used: the
     tangents in eq. (control) and in the rolling rates are re-derived from them in the mirror
     convention (contact_frames.mirror_frames), which makes condition 3 the same for both fingers
-    at every state where condition 1 holds. Output ``controller_frames`` gives them.
+    at every state where condition 1 holds. Output ``controller_frames`` gives them (zeros while
+    not enabled, when the measured frames are not read).
 
     ``hand`` gives the kinematics (pinch_drake.hand; ``scenario_hand(scenario)``) and the joint
-    count n per finger, so ``config.K_v`` has n gains and the state ports 4 n entries.
+    count n per finger, so ``config.K_v`` has n gains and the state ports 4 n entries. The
+    attribute ``plant`` is the fingers' MultibodyPlant and ``tip_frames`` its tip-centre frames;
+    each step runs compiled (control.step_kernel) on the kinematic chains read from them.
     """
 
     def __init__(self, config: ControllerConfig, hand: Hand = SIM_HAND):
@@ -78,10 +49,9 @@ class PinchController(LeafSystem):
         self.plant, instances = make_finger_plant(hand)
         n = self._n = hand.num_joints
         self.tip_frames = tip_frames(self.plant, instances)
-        self._plant_context = self.plant.CreateDefaultContext()
-        self._f_d = config.f_d
-        self._r = config.r
-        self._K_v = np.tile(np.asarray(config.K_v, dtype=float), 2)
+        self._chains = step_kernel.tip_chains(self.plant, self.tip_frames)
+        self._params = np.concatenate([[config.f_d, config.r], hand.tangent_reference,
+                                       np.tile(np.asarray(config.K_v, dtype=float), 2)])
         self._period = config.control_period
         self._state_port = self.DeclareVectorInputPort("finger_state", 2 * n)
         self._frames_port = self.DeclareVectorInputPort("contact_frames", 12)
@@ -93,84 +63,67 @@ class PinchController(LeafSystem):
         else:
             self.DeclareContinuousState(4)
             rolling_ticket = self.xc_ticket()
-        # Tip Jacobians and positions, computed once per finger state for the output and update.
-        self._kinematics = self.DeclareCacheEntry(
-            "tip_kinematics",
-            ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_kinematics),
-            {self._state_port.ticket()})
-        self._reference = hand.tangent_reference
-        # The controller frames, once per finger state and measured frames.
-        self._frames = self.DeclareCacheEntry(
-            "controller_frames",
-            ValueProducer(allocate=AbstractValue.Make(np.zeros(12)).Clone,
-                          calc=self._calc_frames),
-            {self._state_port.ticket(), self._frames_port.ticket()})
+        # [torques (n); rolling rates (4); controller frames (12); enabled (1)], computed in place
+        # once per input and state change, for the outputs and the update alike.
+        self._step = self.DeclareCacheEntry(
+            "step", ValueProducer(allocate=AbstractValue.Make(np.zeros(n + 17)).Clone,
+                                  calc=self._calc_step),
+            {self._state_port.ticket(), self._frames_port.ticket(), self._enabled_port.ticket(),
+             rolling_ticket})
         self.DeclareVectorOutputPort(
-            "joint_torques", n, self._calc_torques,
-            prerequisites_of_calc={self._state_port.ticket(), self._frames_port.ticket(),
-                                   self._enabled_port.ticket(), rolling_ticket})
+            "joint_torques", n, lambda context, output: output.SetFromVector(
+                self._step.Eval(context)[:n]),
+            prerequisites_of_calc={self._step.ticket()})
         self.DeclareVectorOutputPort(
             "rolling_angles", 4, self._copy_rolling, prerequisites_of_calc={rolling_ticket})
         self.DeclareVectorOutputPort(
             "controller_frames", 12, lambda context, output: output.SetFromVector(
-                self._frames.Eval(context)),
-            prerequisites_of_calc={self._state_port.ticket(), self._frames_port.ticket()})
-
-    def _calc_kinematics(self, context, value) -> None:
-        x = self._state_port.Eval(context)
-        if not math.isfinite(x.sum()):  # NaN or inf anywhere (cheaper than np.isfinite on 16)
-            raise RuntimeError(f"PinchController: non-finite finger_state at t = {context.get_time()}")
-        plant, plant_context, world = self.plant, self._plant_context, self.plant.world_frame()
-        plant.SetPositionsAndVelocities(plant_context, x)
-        J = np.empty((12, x.size // 2))
-        for i, frame in enumerate(self.tip_frames):
-            J[6 * i:6 * i + 6] = plant.CalcJacobianSpatialVelocity(
-                plant_context, JacobianWrtVariable.kV, frame, _ORIGIN, world, world)
-        p = tuple(frame.CalcPoseInWorld(plant_context).translation() for frame in self.tip_frames)
-        value.set_value((J, p))
-
-    def _calc_frames(self, context, value) -> None:
-        _, (p_t1, p_t2) = self._kinematics.Eval(context)
-        d = p_t2 - p_t1
-        value.set_value(contact_frames.mirror_frames(
-            self._frames_port.Eval(context), d / math.sqrt(d @ d), self._reference))
+                self._step.Eval(context)[n + 4:n + 16]),
+            prerequisites_of_calc={self._step.ticket()})
 
     def _rolling_angles(self, context) -> np.ndarray:
         if self._period > 0:
             return context.get_discrete_state(self._rolling).value()
         return context.get_continuous_state_vector().CopyToVector()
 
-    def _rolling_rates(self, context) -> np.ndarray:
-        J, _ = self._kinematics.Eval(context)
-        v = self._state_port.Eval(context)[self._n:]
-        return rolling_rates(v, J, self._frames.Eval(context))
-
     def _enabled(self, context) -> bool:
         return not self._enabled_port.HasValue(context) or self._enabled_port.Eval(context)[0] > 0.5
 
-    def _calc_torques(self, context, output: BasicVector) -> None:
+    def _calc_step(self, context, value) -> None:
+        out = value.get_mutable_value()
         if not self._enabled(context):
-            output.SetZero()
+            out[:] = 0.0
             return
-        J, p = self._kinematics.Eval(context)
-        v = self._state_port.Eval(context)[self._n:]
-        output.SetFromVector(controller_torques(
-            v, J, p, self._frames.Eval(context), self._rolling_angles(context),
-            self._f_d, self._K_v, self._r))
+        x = self._state_port.Eval(context)
+        if not math.isfinite(x.sum()):  # NaN or inf anywhere (cheaper than np.isfinite on 16)
+            raise RuntimeError(f"PinchController: non-finite finger_state at t = {context.get_time()}")
+        measured = self._frames_port.Eval(context)
+        c = self._chains
+        status = step_kernel.step(x, measured, self._rolling_angles(context), c.joints, c.index,
+                                  c.tip, self._params, out)
+        if status:
+            contact_frames.raise_mirror_status(status, measured)
+        out[-1] = 1.0
+
+    def _rates(self, context):
+        """The rolling rates, or None while not enabled."""
+        step = self._step.Eval(context)
+        return step[self._n:self._n + 4] if step[-1] else None
 
     def _integrate_rolling(self, context, discrete_state) -> None:
-        if not self._enabled(context):
+        rates = self._rates(context)
+        if rates is None:
             discrete_state.get_mutable_vector(self._rolling).SetZero()
             return
-        discrete_state.set_value(
-            self._rolling, self._rolling_angles(context) + self._period * self._rolling_rates(context))
+        discrete_state.set_value(self._rolling, self._rolling_angles(context) + self._period * rates)
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         if self._period > 0:
             return  # Drake calls it for a system with no continuous state too
-        if not self._enabled(context):
+        rates = self._rates(context)
+        if rates is None:
             raise RuntimeError("PinchController: the enabled input needs control_period > 0")
-        derivatives.get_mutable_vector().SetFromVector(self._rolling_rates(context))
+        derivatives.get_mutable_vector().SetFromVector(rates)
 
     def _copy_rolling(self, context, output: BasicVector) -> None:
         output.SetFromVector(self._rolling_angles(context))
