@@ -47,6 +47,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", nargs="+", default=list(OBJECTS))
     parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--seed-list", type=int, nargs="+", metavar="SEED",
+                        help="run these seeds (and the bundled start) instead of 0..SEEDS-1")
     parser.add_argument("--duration", type=float, help="simulated s (default: the scenario's)")
     parser.add_argument("--tip-jitter", type=float, default=0.003, help="m (default 0.003)")
     parser.add_argument("--object-jitter-deg", type=float, default=0.0)
@@ -55,7 +57,7 @@ def main() -> int:
     parser.add_argument("--runs", metavar="FILE", help="append one JSON line per run")
     args = parser.parse_args()
 
-    jobs = [(name, seed) for name in args.objects for seed in [None, *range(args.seeds)]]
+    jobs = [(name, seed) for name in args.objects for seed in [None, *(args.seed_list or range(args.seeds))]]
     start = time.perf_counter()
     results = []
     with ProcessPoolExecutor(args.workers) as pool:
