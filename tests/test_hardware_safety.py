@@ -129,6 +129,13 @@ def test_a_20ms_freeze_holds_within_5_periods_and_recovers(peer):
     assert r[-1] == Reason.OK
     hold = [m for m in peer.commands if m.mode == MODE_HOLD]
     assert hold and all(not any(m.torque) for m in hold)
+    # torque mode resumes from the torque the hand held, not from zero (no loosened grasp)
+    k = next(i for i, m in enumerate(peer.commands) if m.mode == MODE_HOLD)
+    before = np.asarray(peer.commands[k - 1].torque)
+    after = next(np.asarray(m.torque) for m in peer.commands[k:] if m.mode == MODE_TORQUE)
+    step = CONFIG.torque_rate_limit * 0.001
+    assert np.abs(before).max() > 3 * step
+    assert np.abs(after - before).max() <= step + 1e-12
     assert_commands_safe(peer.commands)
 
 

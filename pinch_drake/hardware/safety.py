@@ -152,8 +152,10 @@ class CommandGuard(_Guard):
     ``status_age`` [s] and ``estop``. Outputs ``command`` [mode; position; torque] (the
     HandCommandSender's input) and ``reason`` (protocol.Reason). No status yet: MODE_NONE. E-stop,
     a status older than ``stale_status``, a non-finite torque or an unknown mode: MODE_HOLD with zero
-    torque. Otherwise torques are rate limited then clamped, targets clamped to the joint ranges;
-    after a hold the torque ramps up again from zero at the rate limit.
+    torque. Otherwise torques are rate limited then clamped, targets clamped to the joint ranges.
+    After a stale-status hold the torque ramps on from the last one published before it, which
+    the hand kept applying in its HOLD (HandDriver latches it), so that a grasp is not loosened
+    by a late status; after any other hold it ramps up again from zero at the rate limit.
     """
 
     def __init__(self, limits: JointLimits, period: float, stale_status: float,
@@ -206,7 +208,8 @@ class CommandGuard(_Guard):
         if not np.all(np.isfinite(position)):
             mode, position, reason = MODE_HOLD, q, Reason.INVALID_COMMAND
         position = np.clip(position, self._limits.lower, self._limits.upper)
-        return (np.concatenate(([float(reason)], torque)),
+        ramp_from = previous if reason == Reason.STALE_STATUS else torque
+        return (np.concatenate(([float(reason)], ramp_from)),
                 {"command": np.concatenate(([float(mode)], position, torque)),
                  "reason": [float(reason)]})
 
