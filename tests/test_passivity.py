@@ -16,6 +16,7 @@ from pinch_drake.control import PinchController
 from pinch_drake.control.frame_error import ContactFrameError
 from pinch_drake.hand import NUM_JOINTS
 from pinch_drake.scenario import load_scenario
+from pinch_drake.simulation import simulate
 from pinch_drake.station.reference import station_state_from_plant_state
 
 REPORT_KEYS = {"station", "V0", "V_end", "max_dVdt", "energy_residual_rel",
@@ -192,3 +193,21 @@ def test_the_ellipsoid_is_grasped_on_both_stations():
         assert eq.parallel_angle_deg[1] >= 5.0  # the start is not antipodal
         assert eq.parallel_angle_deg[-1] < 0.5 * eq.parallel_angle_deg[1]
         assert eq.force_error_rel[-1] < 0.2
+
+
+def test_frame_errors_about_t_y_are_invisible_to_a_planar_grasp():
+    """Why the robustness run's outcome hangs on the start being out of plane (README,
+    "Fig. sysfp090err"): with every tip, normal and t1t2 in the x-z plane, the mirror frames have
+    t_y = +-H_y whatever the normals, psi' = t_x.w = 0, and eq. (control) never reads t_x; so
+    the -30 / -15 deg errors leave the run unchanged. Out of plane (tip y = +-1 mm) they do not."""
+    runs = {}
+    for y in (0.0, 0.001):
+        for errors in ([0.0, 0.0], [-30.0, -15.0]):
+            scenario = load_scenario("sim_trapezoid")
+            scenario.initial.tip1[1], scenario.initial.tip2[1] = y, -y
+            scenario.controller.frame_error_deg = errors
+            runs[y, errors[0]] = simulate(scenario, 0.5, progress=False, station_kind="reference")
+    planar = [runs[0.0, e].signals["finger_state"] for e in (0.0, -30.0)]
+    spatial = [runs[0.001, e].signals["finger_state"] for e in (0.0, -30.0)]
+    assert np.abs(planar[1] - planar[0]).max() < 1e-9
+    assert np.abs(spatial[1] - spatial[0]).max() > 1e-5
