@@ -12,7 +12,7 @@ import pytest
 from pinch_drake.analysis.linearization import linearize_at_equilibrium
 from pinch_drake.analysis.passivity import DVDT_TOLERANCE, verify_passivity
 from pinch_drake.contact_frames import normal, unpack
-from pinch_drake.control import PinchController
+from pinch_drake.control import PinchController, step_kernel
 from pinch_drake.control.frame_error import ContactFrameError
 from pinch_drake.hand import NUM_JOINTS
 from pinch_drake.scenario import load_scenario
@@ -28,7 +28,7 @@ class FlippedDamping(PinchController):
 
     def __init__(self, config, hand):
         super().__init__(config, hand)
-        self._params[5:] *= -1.0  # [f_d, r, reference axis (3), K_v]: see step_kernel.step
+        self._params[step_kernel.K_V:] *= -1.0
 
 
 def cli(*args, timeout=300):

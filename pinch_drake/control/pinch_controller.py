@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
@@ -50,8 +48,9 @@ class PinchController(LeafSystem):
         n = self._n = hand.num_joints
         self.tip_frames = tip_frames(self.plant, instances)
         self._chains = step_kernel.tip_chains(self.plant, self.tip_frames)
-        self._params = np.concatenate([[config.f_d, config.r], hand.tangent_reference,
-                                       np.tile(np.asarray(config.K_v, dtype=float), 2)])
+        self._params = step_kernel.params(config.f_d, config.r, config.control_period,
+                                          hand.tangent_reference,
+                                          np.tile(np.asarray(config.K_v, dtype=float), 2))
         self._period = config.control_period
         self._state_port = self.DeclareVectorInputPort("finger_state", 2 * n)
         self._frames_port = self.DeclareVectorInputPort("contact_frames", 12)
@@ -63,10 +62,11 @@ class PinchController(LeafSystem):
         else:
             self.DeclareContinuousState(4)
             rolling_ticket = self.xc_ticket()
-        # [torques (n); rolling rates (4); controller frames (12); enabled (1)], computed in place
-        # once per input and state change, for the outputs and the update alike.
+        # step_kernel.step's [torques (n); rolling rates (4); next rolling angles (4); controller
+        # frames (12)] and enabled (1), computed in place once per input and state change, for
+        # the outputs and the update alike.
         self._step = self.DeclareCacheEntry(
-            "step", ValueProducer(allocate=AbstractValue.Make(np.zeros(n + 17)).Clone,
+            "step", ValueProducer(allocate=AbstractValue.Make(np.zeros(n + 21)).Clone,
                                   calc=self._calc_step),
             {self._state_port.ticket(), self._frames_port.ticket(), self._enabled_port.ticket(),
              rolling_ticket})
@@ -78,7 +78,7 @@ class PinchController(LeafSystem):
             "rolling_angles", 4, self._copy_rolling, prerequisites_of_calc={rolling_ticket})
         self.DeclareVectorOutputPort(
             "controller_frames", 12, lambda context, output: output.SetFromVector(
-                self._step.Eval(context)[n + 4:n + 16]),
+                self._step.Eval(context)[n + 8:n + 20]),
             prerequisites_of_calc={self._step.ticket()})
 
     def _rolling_angles(self, context) -> np.ndarray:
@@ -94,36 +94,29 @@ class PinchController(LeafSystem):
         if not self._enabled(context):
             out[:] = 0.0
             return
-        x = self._state_port.Eval(context)
-        if not math.isfinite(x.sum()):  # NaN or inf anywhere (cheaper than np.isfinite on 16)
-            raise RuntimeError(f"PinchController: non-finite finger_state at t = {context.get_time()}")
         measured = self._frames_port.Eval(context)
         c = self._chains
-        status = step_kernel.step(x, measured, self._rolling_angles(context), c.joints, c.index,
-                                  c.tip, self._params, out)
+        status = step_kernel.step(self._state_port.Eval(context), measured,
+                                  self._rolling_angles(context), c.joints, c.index, c.tip,
+                                  self._params, out)
+        if status == step_kernel.NONFINITE_STATE:
+            raise RuntimeError(f"PinchController: non-finite finger_state at t = {context.get_time()}")
         if status:
             contact_frames.raise_mirror_status(status, measured)
         out[-1] = 1.0
 
-    def _rates(self, context):
-        """The rolling rates, or None while not enabled."""
-        step = self._step.Eval(context)
-        return step[self._n:self._n + 4] if step[-1] else None
-
     def _integrate_rolling(self, context, discrete_state) -> None:
-        rates = self._rates(context)
-        if rates is None:
-            discrete_state.get_mutable_vector(self._rolling).SetZero()
-            return
-        discrete_state.set_value(self._rolling, self._rolling_angles(context) + self._period * rates)
+        # Forward Euler, in the step; zeros while not enabled.
+        n = self._n
+        discrete_state.set_value(self._rolling, self._step.Eval(context)[n + 4:n + 8])
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         if self._period > 0:
             return  # Drake calls it for a system with no continuous state too
-        rates = self._rates(context)
-        if rates is None:
+        step = self._step.Eval(context)
+        if not step[-1]:
             raise RuntimeError("PinchController: the enabled input needs control_period > 0")
-        derivatives.get_mutable_vector().SetFromVector(rates)
+        derivatives.get_mutable_vector().SetFromVector(step[self._n:self._n + 4])
 
     def _copy_rolling(self, context, output: BasicVector) -> None:
         output.SetFromVector(self._rolling_angles(context))

@@ -134,16 +134,29 @@ def tip_kinematics(q, joints, index, tip, J, p_tips) -> None:
                 J[6 * k + 3 + i, column] = v[i]
 
 
+# ``step``'s params: [f_d, r, control period, reference axis (3), K_v (num_v)].
+F_D, RADIUS, PERIOD, REFERENCE, K_V = 0, 1, 2, slice(3, 6), 6
+NONFINITE_STATE = 5  # the status of a non-finite x (1-4: contact_frames.mirror_status)
+
+
+def params(f_d: float, r: float, period: float, reference, K_v) -> np.ndarray:
+    return np.concatenate([[f_d, r, period], reference, K_v])
+
+
 @numba.njit(cache=True)
 def step(x, measured, rolling, joints, index, tip, params, out) -> int:
-    """One controller step into ``out`` = [torques (num_v); rates (4); controller frames (12)];
-    returns the status of contact_frames.mirror_status (non-zero: ``out`` is not valid).
+    """One controller step into ``out`` = [torques (num_v); rates (4); the rolling angles after
+    one forward-Euler step of the control period (4); controller frames (12)]. Returns 0, or
+    NONFINITE_STATE, or the status of contact_frames.mirror_status (``out`` is then not valid).
 
     x = [q; v] of both fingers; measured: the contact_frames input (only its normals are used);
-    rolling = [phi1, phi2, psi1, psi2]; params = [f_d, r, reference axis (3), K_v (num_v)].
-    torques = eq. (control) with eq. (psiall) on the mirror frames; rates = [phi1', phi2', psi1',
-    psi2'] = [t_y1.w_t1, -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2].
+    rolling = [phi1, phi2, psi1, psi2]; params as ``params``. torques = eq. (control) with
+    eq. (psiall) on the mirror frames; rates = [phi1', phi2', psi1', psi2'] = [t_y1.w_t1,
+    -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2].
     """
+    for value in x:
+        if not np.isfinite(value):
+            return NONFINITE_STATE
     num_v = x.size // 2
     J = np.zeros((12, num_v))
     p_tips = np.empty((2, 3))
@@ -151,11 +164,11 @@ def step(x, measured, rolling, joints, index, tip, params, out) -> int:
     d = (p_tips[1, 0] - p_tips[0, 0], p_tips[1, 1] - p_tips[0, 1], p_tips[1, 2] - p_tips[0, 2])
     norm = np.sqrt(_dot(d, d))
     t1t2 = np.array([d[0] / norm, d[1] / norm, d[2] / norm])
-    frames = out[num_v + 4:]
-    status = mirror_status(measured, t1t2, params[2:5], frames)
+    frames = out[num_v + 8:num_v + 20]
+    status = mirror_status(measured, t1t2, params[REFERENCE], frames)
     if status:
         return status
-    f_d, r = params[0], params[1]
+    f_d, r = params[F_D], params[RADIUS]
     a = -r * f_d * np.sin(rolling[2] - rolling[3])  # eq. (psiall)
     b = r * f_d * np.sin(rolling[1] - rolling[0])
     # Tip wrenches [tau; f]: finger 1 pushes along +t1t2, finger 2 along -t1t2; the rolling
@@ -169,7 +182,7 @@ def step(x, measured, rolling, joints, index, tip, params, out) -> int:
     w = np.zeros(6)  # [w_t1; w_t2]
     for column in range(num_v):
         v = x[num_v + column]
-        torque = -params[5 + column] * v
+        torque = -params[K_V + column] * v
         for row in range(12):
             torque += wrench[row] * J[row, column]
         out[column] = torque
@@ -180,4 +193,6 @@ def step(x, measured, rolling, joints, index, tip, params, out) -> int:
     out[num_v + 1] = -_dot(frames[9:12], w[3:6])
     out[num_v + 2] = _dot(frames[0:3], w[0:3])
     out[num_v + 3] = _dot(frames[6:9], w[3:6])
+    for i in range(4):
+        out[num_v + 4 + i] = rolling[i] + params[PERIOD] * out[num_v + i]
     return 0
