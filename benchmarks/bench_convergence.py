@@ -43,6 +43,31 @@ def run_one(name: str, seed: int | None, duration: float | None, tip_jitter: flo
     return {"object": name, "seed": seed, **metrics}
 
 
+def summarize(name: str, runs: list[dict]) -> dict:
+    """One object's runs: how many converged, settle times, the worst figures; printed."""
+    ok = [r for r in runs if r["converged"]]
+    settle = [r["settle_time_s"] for r in ok]
+    nominal = next(r for r in runs if r["seed"] is None)
+    s = {
+        "runs": len(runs), "converged": len(ok),
+        "seeds": sorted(r["seed"] for r in runs if r["seed"] is not None),
+        "nominal": nominal,
+        "settle_time_s": {"median": float(np.median(settle)) if settle else None,
+                          "max": max(settle) if settle else None},
+        "worst": {key: max(r[key] for r in runs if key in r)
+                  for key in ("force_error_rel", "parallel_angle_deg", "final_joint_speed_max")},
+        "not_converged": [{"seed": r["seed"], "why": r.get("failed_criteria", r.get("error"))}
+                          for r in runs if not r["converged"]],
+    }
+    print(f"{name:14s} {s['converged']}/{s['runs']} converged; settle median "
+          f"{s['settle_time_s']['median']} s, max {s['settle_time_s']['max']} s; nominal "
+          f"settles at {nominal.get('settle_time_s')} s from "
+          f"{nominal.get('initial_parallel_angle_deg', float('nan')):.1f} deg")
+    for bad in s["not_converged"]:
+        print(f"    seed {bad['seed']}: {bad['why']}")
+    return s
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", nargs="+", default=list(OBJECTS))
@@ -55,6 +80,9 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=os.cpu_count())
     parser.add_argument("--json", metavar="FILE")
     parser.add_argument("--runs", metavar="FILE", help="append one JSON line per run")
+    parser.add_argument("--merge", metavar="FILE",
+                        help="add these runs to FILE (a --json of the same jitter), replacing its "
+                             "runs of the same object and seed, and rewrite its summary")
     args = parser.parse_args()
 
     jobs = [(name, seed) for name in args.objects for seed in [None, *(args.seed_list or range(args.seeds))]]
@@ -74,35 +102,28 @@ def main() -> int:
                   f"  settle {r.get('settle_time_s')}  {r.get('failed_criteria', r.get('error'))}",
                   flush=True)
     wall = time.perf_counter() - start
-
-    summary = {"wall_time_s": wall, "workers": args.workers, "tip_jitter_m": args.tip_jitter,
-               "object_jitter_deg": args.object_jitter_deg, "objects": {}}
     print(f"\n{len(results)} runs in {wall:.0f} s with {args.workers} workers")
-    for name in args.objects:
-        runs = [r for r in results if r["object"] == name]
-        ok = [r for r in runs if r["converged"]]
-        settle = [r["settle_time_s"] for r in ok]
-        nominal = next(r for r in runs if r["seed"] is None)
-        worst = {key: max(r[key] for r in runs if key in r)
-                 for key in ("force_error_rel", "parallel_angle_deg", "final_joint_speed_max")}
-        summary["objects"][name] = {
-            "runs": len(runs), "converged": len(ok),
-            "nominal": nominal,
-            "settle_time_s": {"median": float(np.median(settle)) if settle else None,
-                              "max": max(settle) if settle else None},
-            "worst": worst,
-            "not_converged": [{"seed": r["seed"], "why": r.get("failed_criteria", r.get("error"))}
-                              for r in runs if not r["converged"]],
-        }
-        s = summary["objects"][name]
-        print(f"{name:14s} {s['converged']}/{s['runs']} converged; settle median "
-              f"{s['settle_time_s']['median']} s, max {s['settle_time_s']['max']} s; nominal "
-              f"settles at {nominal.get('settle_time_s')} s from "
-              f"{nominal.get('initial_parallel_angle_deg', float('nan')):.1f} deg")
-        for bad in s["not_converged"]:
-            print(f"    seed {bad['seed']}: {bad['why']}")
-    if args.json:
-        with open(args.json, "w") as f:
+    header = {"tip_jitter_m": args.tip_jitter, "object_jitter_deg": args.object_jitter_deg}
+    if args.merge:
+        # A partial rerun: these runs replace the file's runs of the same object and seed.
+        with open(args.merge) as f:
+            previous = json.load(f)
+        for key in header:
+            if previous["summary"].get(key) != header[key]:
+                print(f"--merge: {args.merge} has {key} {previous['summary'].get(key)}, this run "
+                      f"{header[key]}", file=sys.stderr)
+                return 2
+        new = {(r["object"], r["seed"]) for r in results}
+        results += [r for r in previous["runs"] if (r["object"], r["seed"]) not in new]
+    names = sorted({r["object"] for r in results})
+    summary = {**header, "last_run": {"wall_time_s": wall, "workers": args.workers,
+                                      "objects": args.objects,
+                                      "seeds": args.seed_list or list(range(args.seeds))},
+               "objects": {name: summarize(name, [r for r in results if r["object"] == name])
+                           for name in names}}
+    out = args.merge or args.json
+    if out:
+        with open(out, "w") as f:
             json.dump({"summary": summary, "runs": sorted(
                 results, key=lambda r: (r["object"], -1 if r["seed"] is None else r["seed"]))},
                 f, indent=2)
