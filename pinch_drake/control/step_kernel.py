@@ -1,10 +1,11 @@
 """One controller step compiled with numba: tip kinematics, mirror frames, eq. (control), rates.
 
 A Python LeafSystem that calls the plant for two Jacobians and two poses and then does its 3-vector
-algebra in numpy spends ~60 us per step, nearly all of it in per-call overhead. Here the fingers'
+algebra in numpy spent ~60 us per step, nearly all of it in per-call overhead. Here the fingers'
 kinematic chains are read once from the controller's MultibodyPlant (``TipChains``) and the whole
-step runs as one compiled function, ~1 us; tests/test_controller.py checks it against the plant
-and against an independent numpy evaluation of the paper's equations.
+step runs as one compiled function (~2 us with its call from Python; benchmarks/bench_sim.py);
+tests/test_controller.py checks it against the plant's Jacobians and against an independent numpy
+evaluation of the paper's equations.
 """
 
 from __future__ import annotations
