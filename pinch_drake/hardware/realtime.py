@@ -41,6 +41,14 @@ def sleep_until(deadline: float) -> None:
         pass
 
 
+def wait_until(due: float) -> None:
+    """The loop's wait for a tick: sleep_until SPIN before ``due``, then spin (a sleep alone wakes
+    up to a timer slack late)."""
+    sleep_until(due - SPIN)
+    while time.monotonic() < due:
+        pass
+
+
 def use_real_time_scheduling(fifo_priority: int | None, cpu: int | None) -> None:
     """Opt-in (``--fifo-priority``, ``--cpu``): pins this process to ``cpu`` and runs its thread
     under SCHED_FIFO at ``fifo_priority`` with all its memory locked (no page faults in the
@@ -147,9 +155,7 @@ def run_real_time(simulator, period: float, duration: float, rate: float = 1.0,
         k, i, caught_up, skipped = 1, 0, 0, 0
         while k <= n and not should_stop():
             due = t0 + k * wall_period
-            sleep_until(due - SPIN)
-            while time.monotonic() < due:
-                pass
+            wait_until(due)
             start, cpu_start = time.monotonic(), time.thread_time()
             late = int((start - due) / wall_period)
             if late > CATCH_UP:
