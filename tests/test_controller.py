@@ -152,16 +152,15 @@ def random_case(kin, rng):
 
 
 def test_ports_and_attributes_have_the_documented_sizes(controller):
-    """finger_state 16, contact_frames 12, enabled 1 and rolling_time_step 1 (optional) in;
-    joint_torques 8, rolling_angles 4, controller_frames 12 out; 4 rolling states."""
+    """finger_state 16, contact_frames 12, enabled 1 (optional) in; joint_torques 8, rolling_angles
+    4, controller_frames 12 out; 4 rolling states."""
     assert controller.GetInputPort("finger_state").size() == 2 * NUM_JOINTS == 16
     assert controller.GetInputPort("contact_frames").size() == 12
     assert controller.GetOutputPort("joint_torques").size() == NUM_JOINTS == 8
     assert controller.GetOutputPort("rolling_angles").size() == 4
     assert controller.GetInputPort("enabled").size() == 1
     assert controller.GetOutputPort("controller_frames").size() == 12
-    assert controller.GetInputPort("rolling_time_step").size() == 1
-    assert controller.num_input_ports() == 4 and controller.num_output_ports() == 3
+    assert controller.num_input_ports() == 3 and controller.num_output_ports() == 3
     context = controller.CreateDefaultContext()
     assert context.num_discrete_state_groups() == 1
     np.testing.assert_array_equal(context.get_discrete_state_vector().value(), np.zeros(4))
@@ -222,19 +221,6 @@ def test_rolling_update_is_forward_euler_of_the_paper_rates(controller, kin):
         np.testing.assert_allclose(
             updated - rolling, CONFIG.control_period * expected_rates(kin, q, v, frames),
             rtol=1e-6, atol=1e-10)
-
-
-def test_rolling_update_integrates_over_the_given_time_step(controller, kin):
-    """With ``rolling_time_step`` connected (the hand's clock on hardware), an update adds that
-    step times the rates: 0 in a period without a new status, 3 ms after two dropped ones."""
-    rng = np.random.default_rng(4)
-    q, v, frames, rolling = random_case(kin, rng)
-    for dt in (0.0, 0.003):
-        context = make_context(controller, q, v, frames, rolling)
-        controller.GetInputPort("rolling_time_step").FixValue(context, [dt])
-        updated = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector().value()
-        np.testing.assert_allclose(updated - rolling, dt * expected_rates(kin, q, v, frames),
-                                   rtol=1e-6, atol=1e-12)
 
 
 def test_rolling_update_runs_at_the_control_period(controller, kin):

@@ -18,7 +18,7 @@ from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.controller import build_hardware_controller
 from pinch_drake.hardware.lcmtypes import hand_command_t
 from pinch_drake.hardware.protocol import MODE_HOLD, MODE_NONE, MODE_POSITION, MODE_TORQUE, Reason
-from pinch_drake.hardware.safety import NEVER, CommandGuard, HandDriver, StatusMonitor, joint_limits
+from pinch_drake.hardware.safety import NEVER, CommandGuard, HandDriver, joint_limits
 from pinch_drake.hardware.translators import estop_message
 from pinch_drake.scenario import load_scenario
 from pinch_drake.station.hardware import joint_names
@@ -286,20 +286,3 @@ def test_torque_limits_are_derived_from_the_fingertip_force():
     np.testing.assert_allclose(LIMITS.torque[:4], LIMITS.torque[4:])
     given = joint_limits(PLANT, INSTANCES, dc.replace(CONFIG, torque_limits=[1, 2, 3, 4]), 0.015)
     np.testing.assert_allclose(given.torque, [1, 2, 3, 4] * 2)
-
-
-def test_status_monitor_steps_the_hands_clock_by_seq():
-    """hand_time_step, what the controller integrates its rolling angles over: 0 at the first
-    status, one period per seq step of an accepted status (3 after two dropped), 0 for a repeat,
-    a reordered (older) one or an invalid one."""
-    monitor = StatusMonitor(8, 0.001)
-    context = monitor.CreateDefaultContext()
-    monitor.GetInputPort("state").FixValue(context, np.zeros(16))
-    monitor.GetInputPort("torque_measured").FixValue(context, np.zeros(8))
-    steps = []
-    for k, (seq, valid) in enumerate([(5, 1), (6, 1), (6, 1), (9, 1), (8, 1), (10, 0), (11, 1)]):
-        context.SetTime(0.001 * k)
-        monitor.GetInputPort("header").FixValue(context, [1.0, valid, seq, 0.0, 0.0])
-        steps.append(monitor.GetOutputPort("hand_time_step").Eval(context)[0])
-        context.SetDiscreteState(monitor.EvalUniquePeriodicDiscreteUpdate(context).value())
-    np.testing.assert_allclose(steps, [0.0, 0.001, 0.0, 0.003, 0.0, 0.0, 0.002], atol=1e-15)

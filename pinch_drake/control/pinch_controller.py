@@ -24,9 +24,7 @@ class PinchController(LeafSystem):
 
     Optional input ``enabled`` (GraspPhaseLogic ``grasping``; unconnected: always on): below 0.5,
     the torques are zero and each update sets the rolling angles to zero, so they start at zero
-    when grasping begins (discrete controller only). Optional input ``rolling_time_step`` [s]
-    (unconnected: the control period): the time each update integrates the rates over, on
-    hardware the hand's own clock (StatusMonitor ``hand_time_step``).
+    when grasping begins (discrete controller only).
 
     Of the measured ``contact_frames`` only the normals n_zi = t_xi x t_yi are used: the
     tangents in eq. (control) and in the rolling rates are re-derived from them in the mirror
@@ -50,13 +48,13 @@ class PinchController(LeafSystem):
         n = self._n = hand.num_joints
         self.tip_frames = tip_frames(self.plant, instances)
         self._chains = step_kernel.tip_chains(self.plant, self.tip_frames)
-        self._params = step_kernel.params(config.f_d, config.r, hand.tangent_reference,
+        self._params = step_kernel.params(config.f_d, config.r, config.control_period,
+                                          hand.tangent_reference,
                                           np.tile(np.asarray(config.K_v, dtype=float), 2))
         self._period = config.control_period
         self._state_port = self.DeclareVectorInputPort("finger_state", 2 * n)
         self._frames_port = self.DeclareVectorInputPort("contact_frames", 12)
         self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
-        self._time_step_port = self.DeclareVectorInputPort("rolling_time_step", 1)
         if self._period > 0:
             self._rolling = self.DeclareDiscreteState(4)
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._integrate_rolling)
@@ -71,7 +69,7 @@ class PinchController(LeafSystem):
             "step", ValueProducer(allocate=AbstractValue.Make(np.zeros(n + 21)).Clone,
                                   calc=self._calc_step),
             {self._state_port.ticket(), self._frames_port.ticket(), self._enabled_port.ticket(),
-             self._time_step_port.ticket(), rolling_ticket})
+             rolling_ticket})
         self.DeclareVectorOutputPort(
             "joint_torques", n, lambda context, output: output.SetFromVector(
                 self._step.Eval(context)[:n]),
@@ -98,10 +96,8 @@ class PinchController(LeafSystem):
             return
         measured = self._frames_port.Eval(context)
         c = self._chains
-        dt = (self._time_step_port.Eval(context)[0] if self._time_step_port.HasValue(context)
-              else self._period)
         status = step_kernel.step(self._state_port.Eval(context), measured,
-                                  self._rolling_angles(context), dt, c.joints, c.index, c.tip,
+                                  self._rolling_angles(context), c.joints, c.index, c.tip,
                                   self._params, out)
         if status == step_kernel.NONFINITE_STATE:
             raise RuntimeError(f"PinchController: non-finite finger_state at t = {context.get_time()}")

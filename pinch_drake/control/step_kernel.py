@@ -135,19 +135,19 @@ def tip_kinematics(q, joints, index, tip, J, p_tips) -> None:
                 J[6 * k + 3 + i, column] = v[i]
 
 
-# ``step``'s params: [f_d, r, reference axis (3), K_v (num_v)].
-F_D, RADIUS, REFERENCE, K_V = 0, 1, slice(2, 5), 5
+# ``step``'s params: [f_d, r, control period, reference axis (3), K_v (num_v)].
+F_D, RADIUS, PERIOD, REFERENCE, K_V = 0, 1, 2, slice(3, 6), 6
 NONFINITE_STATE = 5  # the status of a non-finite x (1-4: contact_frames.mirror_status)
 
 
-def params(f_d: float, r: float, reference, K_v) -> np.ndarray:
-    return np.concatenate([[f_d, r], reference, K_v])
+def params(f_d: float, r: float, period: float, reference, K_v) -> np.ndarray:
+    return np.concatenate([[f_d, r, period], reference, K_v])
 
 
 @numba.njit(cache=True)
-def step(x, measured, rolling, dt, joints, index, tip, params, out) -> int:
+def step(x, measured, rolling, joints, index, tip, params, out) -> int:
     """One controller step into ``out`` = [torques (num_v); rates (4); the rolling angles after
-    a forward-Euler step of dt (4); controller frames (12)]. Returns 0, or
+    one forward-Euler step of the control period (4); controller frames (12)]. Returns 0, or
     NONFINITE_STATE, or the status of contact_frames.mirror_status (``out`` is then not valid).
 
     x = [q; v] of both fingers; measured: the contact_frames input (only its normals are used);
@@ -195,5 +195,5 @@ def step(x, measured, rolling, dt, joints, index, tip, params, out) -> int:
     out[num_v + 2] = _dot(frames[0:3], w[0:3])
     out[num_v + 3] = _dot(frames[6:9], w[3:6])
     for i in range(4):
-        out[num_v + 4 + i] = rolling[i] + dt * out[num_v + i]
+        out[num_v + 4 + i] = rolling[i] + params[PERIOD] * out[num_v + i]
     return 0

@@ -45,8 +45,6 @@ def build_hardware_controller(scenario: Scenario, lcm: DrakeLcm,
     for i in (1, 2):
         builder.Connect(station.GetOutputPort(f"tactile_{i}.pose"), frames.GetInputPort(f"pose_{i}"))
     builder.Connect(frames.GetOutputPort("contact_frames"), controller.GetInputPort("contact_frames"))
-    builder.Connect(station.GetOutputPort("fingers.hand_time_step"),
-                    controller.GetInputPort("rolling_time_step"))
     builder.Connect(controller.GetOutputPort("joint_torques"),
                     station.GetInputPort("fingers.torque_commanded"))
     systems = {"station": station, "controller": controller}

@@ -100,14 +100,9 @@ class StatusMonitor(_Guard):
     Inputs ``header`` [present, valid, seq, mode, command_seq], ``state`` [q; v] and
     ``torque_measured`` (HandStatusReceiver). Outputs ``state_measured``, ``torque_measured`` (the
     newest accepted status, zeros before the first), ``status_age`` [s since it arrived; NEVER
-    before the first], ``status_seq``, ``hand_time_step`` [s] and ``counts`` [accepted, rejected,
-    out of order]. A message is new when its seq differs from the last one seen; it is rejected
-    when invalid and dropped when its seq is not above the newest accepted one (reordered or
-    replayed). ``hand_time_step`` is how far the hand's clock advanced in this period: the seq
-    step of a newly accepted status times the status period (the hand sends one status per
-    period), 0 in a period without one and at the first: what the controller integrates its
-    rolling angles over, so that a late, dropped or slow status stream does not integrate the
-    same velocity twice.
+    before the first], ``status_seq`` and ``counts`` [accepted, rejected, out of order]. A message
+    is new when its seq differs from the last one seen; it is rejected when invalid and dropped
+    when its seq is not above the newest accepted one (reordered or replayed).
     """
 
     # State layout: [received, last_seq, t_last, last_seen_seq, accepted, rejected, out_of_order,
@@ -123,9 +118,8 @@ class StatusMonitor(_Guard):
         initial = np.zeros(self._HEAD + 3 * n)
         initial[3] = -1.0
         self._declare_decision(initial.size, period, initial)
-        self._period = period
         for name, size in (("state_measured", 2 * n), ("torque_measured", n), ("status_age", 1),
-                           ("status_seq", 1), ("hand_time_step", 1), ("counts", 3)):
+                           ("status_seq", 1), ("counts", 3)):
             self.DeclareVectorOutputPort(name, size, self._output(name),
                                          {self._decision.ticket()})
 
@@ -134,7 +128,6 @@ class StatusMonitor(_Guard):
         s = self._state(context).copy()
         t = context.get_time()
         present, valid, seq, _, _ = self._header.Eval(context)
-        step = 0.0
         if present and seq != s[3]:
             s[3] = seq
             if not valid:
@@ -142,14 +135,13 @@ class StatusMonitor(_Guard):
             elif s[0] and seq <= s[1]:
                 s[6] += 1
             else:
-                step = (seq - s[1]) * self._period if s[0] else 0.0
                 s[0], s[1], s[2] = 1.0, seq, t
                 s[4] += 1
                 s[H:H + 2 * n] = self._x.Eval(context)
                 s[H + 2 * n:] = self._tau.Eval(context)
         return s, {"state_measured": s[H:H + 2 * n], "torque_measured": s[H + 2 * n:],
                    "status_age": [t - s[2] if s[0] else NEVER], "status_seq": [s[1]],
-                   "hand_time_step": [step], "counts": s[4:7]}
+                   "counts": s[4:7]}
 
 
 class CommandGuard(_Guard):

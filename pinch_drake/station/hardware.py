@@ -31,8 +31,7 @@ def make_hardware_station(scenario: Scenario, lcm: DrakeLcm | None = None,
 
     Inputs: ``fingers.torque_commanded`` [u1; u2], optional ``fingers.mode`` and
     ``fingers.position_commanded``. Outputs: ``fingers.state_measured`` [q1; q2; v1; v2],
-    ``fingers.torque_measured``, ``fingers.status_age`` [s], ``fingers.hand_time_step`` [s]
-    (StatusMonitor), ``tactile_<i>.image``,
+    ``fingers.torque_measured``, ``fingers.status_age`` [s], ``tactile_<i>.image``,
     ``tactile_<i>.image_valid``, ``tactile_<i>.pose`` [valid, contact, e_ssim, z, roll, pitch] for
     i = 1, 2, ``safety.reason`` (protocol.Reason) and ``safety.status_counts`` [accepted, rejected,
     out of order]. Commands are published every control period once a status has arrived.
@@ -79,7 +78,6 @@ def make_hardware_station(scenario: Scenario, lcm: DrakeLcm | None = None,
     builder.ExportOutput(monitor.GetOutputPort("state_measured"), "fingers.state_measured")
     builder.ExportOutput(monitor.GetOutputPort("torque_measured"), "fingers.torque_measured")
     builder.ExportOutput(monitor.GetOutputPort("status_age"), "fingers.status_age")
-    builder.ExportOutput(monitor.GetOutputPort("hand_time_step"), "fingers.hand_time_step")
     builder.ExportOutput(guard.GetOutputPort("reason"), "safety.reason")
     builder.ExportOutput(monitor.GetOutputPort("counts"), "safety.status_counts")
     for i in SENSOR_IDS:
