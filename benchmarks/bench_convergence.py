@@ -85,7 +85,8 @@ def main() -> int:
                              "runs of the same object and seed, and rewrite its summary")
     args = parser.parse_args()
 
-    jobs = [(name, seed) for name in args.objects for seed in [None, *(args.seed_list or range(args.seeds))]]
+    seeds = args.seed_list or range(args.seeds)
+    jobs = [(name, seed) for name in args.objects for seed in [None, *seeds]]
     start = time.perf_counter()
     results = []
     with ProcessPoolExecutor(args.workers) as pool:
@@ -118,7 +119,7 @@ def main() -> int:
     names = sorted({r["object"] for r in results})
     summary = {**header, "last_run": {"wall_time_s": wall, "workers": args.workers,
                                       "objects": args.objects,
-                                      "seeds": args.seed_list or list(range(args.seeds))},
+                                      "seeds": list(seeds)},
                "objects": {name: summarize(name, [r for r in results if r["object"] == name])
                            for name in names}}
     out = args.merge or args.json

@@ -7,9 +7,9 @@
 One process per CPU in ``--cpus`` (as `fake-hand` and `hardware` run in bench_hardware_loop), each
 pinned to its CPU and, with ``--fifo-priority``, under SCHED_FIFO with its memory locked
 (hardware.realtime.use_real_time_scheduling). Each waits for absolute 1 ms deadlines with the
-deploy loop's own ``wait_until`` (sleep, then spin the last 0.3 ms) and does no work, and reports the deploy loop's figures
-(hardware.realtime.LoopTiming.summary: jitter p50/p99/max of the period between tick starts, the
-longest period, periods over 5 ms) against the targets of bench_hardware_loop (p99 jitter
+deploy loop's own ``wait_until`` (sleep, then spin the last 0.3 ms), does no work, and reports
+the deploy loop's figures (hardware.realtime.LoopTiming.summary: jitter p50/p99/max of the period
+between tick starts, the longest period, periods over 5 ms) against the targets of bench_hardware_loop (p99 jitter
 <= 0.2 ms, no period over 5 ms). Whatever this loop misses, no controller on this machine can
 meet.
 """
@@ -23,13 +23,12 @@ import os
 import time
 
 import numpy as np
+from bench_hardware_loop import TARGET_MAX_PERIOD_MS, TARGET_P99_JITTER_MS
 
 from pinch_drake.hardware.realtime import (LoopTiming, current_scheduling,
                                            use_real_time_scheduling, wait_until)
 
 PERIOD = 0.001
-TARGET_P99_JITTER_MS = 0.2
-TARGET_MAX_PERIOD_MS = 5.0
 
 
 def empty_loop(cpu: int, fifo_priority: int | None, duration: float, results) -> None:
@@ -70,7 +69,8 @@ def main() -> int:
                           "max_period_ms": TARGET_MAX_PERIOD_MS},
               "cpus": {str(cpu): summaries[cpu] for cpu in cpus}}
     print(f"empty 1 kHz loop, {args.duration:g} s per CPU, SCHED_FIFO priority "
-          f"{args.fifo_priority}, load average {load_before:.2f} -> {report['load_average']['after']:.2f}")
+          f"{args.fifo_priority}, load average {load_before:.2f} -> "
+          f"{report['load_average']['after']:.2f}")
     for cpu in cpus:
         s = summaries[cpu]
         ok = (s["jitter_ms"]["p99"] <= TARGET_P99_JITTER_MS
