@@ -9,9 +9,9 @@ pinned to its CPU and, with ``--fifo-priority``, under SCHED_FIFO with its memor
 (hardware.realtime.use_real_time_scheduling). Each waits for absolute 1 ms deadlines with the
 deploy loop's own ``wait_until`` (sleep, then spin the last 0.3 ms), does no work, and reports
 the deploy loop's figures (hardware.realtime.LoopTiming.summary: jitter p50/p99/max of the period
-between tick starts, the longest period, periods over 5 ms) against the targets of bench_hardware_loop (p99 jitter
-<= 0.2 ms, no period over 5 ms). Whatever this loop misses, no controller on this machine can
-meet.
+between tick starts, the longest period, periods over 5 ms) against bench_hardware_loop's targets
+(p99 jitter <= 0.2 ms, no period over 5 ms). Whatever this loop misses, no controller on this
+machine can meet.
 """
 
 from __future__ import annotations
