@@ -215,7 +215,7 @@ def time_controller_steps(controller, logs: dict, samples: int, warmup: int = 10
         j = k % n_states
         state_port.FixValue(context, X[:, j])
         frames_port.FixValue(context, F[:, j])
-        context.SetDiscreteState(R[:, j])
+        context.SetDiscreteState(0, R[:, j])
         c0 = cpu_clock()
         t0 = clock()
         torques.Eval(context)

@@ -130,11 +130,15 @@ def paper_torques(kin, q, v, frames, rolling, cfg=CONFIG):
     return np.concatenate(u)
 
 
-def make_context(controller, q, v, frames, rolling):
+def make_context(controller, q, v, frames, rolling, previous_q=None):
+    """The controller's context at state (q, v) with these rolling angles; ``previous_q``: the q
+    of the previous step (None: no step yet)."""
     context = controller.CreateDefaultContext()
     controller.GetInputPort("finger_state").FixValue(context, np.concatenate([q, v]))
     controller.GetInputPort("contact_frames").FixValue(context, frames)
-    context.SetDiscreteState(np.asarray(rolling, dtype=float))
+    context.SetDiscreteState(0, np.asarray(rolling, dtype=float))
+    if previous_q is not None:
+        context.SetDiscreteState(1, np.concatenate([[1.0], previous_q]))
     return context
 
 
@@ -153,7 +157,7 @@ def random_case(kin, rng):
 
 def test_ports_and_attributes_have_the_documented_sizes(controller):
     """finger_state 16, contact_frames 12, enabled 1 (optional) in; joint_torques 8, rolling_angles
-    4, controller_frames 12 out; 4 rolling states."""
+    4, controller_frames 12 out; 4 rolling states and [stepped yet, q there]."""
     assert controller.GetInputPort("finger_state").size() == 2 * NUM_JOINTS == 16
     assert controller.GetInputPort("contact_frames").size() == 12
     assert controller.GetOutputPort("joint_torques").size() == NUM_JOINTS == 8
@@ -162,8 +166,9 @@ def test_ports_and_attributes_have_the_documented_sizes(controller):
     assert controller.GetOutputPort("controller_frames").size() == 12
     assert controller.num_input_ports() == 3 and controller.num_output_ports() == 3
     context = controller.CreateDefaultContext()
-    assert context.num_discrete_state_groups() == 1
-    np.testing.assert_array_equal(context.get_discrete_state_vector().value(), np.zeros(4))
+    assert context.num_discrete_state_groups() == 2
+    np.testing.assert_array_equal(context.get_discrete_state(0).value(), np.zeros(4))
+    np.testing.assert_array_equal(context.get_discrete_state(1).value(), np.zeros(1 + NUM_JOINTS))
     plant = controller.plant
     assert plant.is_finalized()
     assert plant.num_positions() == plant.num_velocities() == NUM_JOINTS
@@ -211,20 +216,83 @@ def expected_rates(kin, q, v, frames):
     return np.array([t_y1 @ w[0], -t_y2 @ w[1], t_x1 @ w[0], t_x2 @ w[1]])
 
 
-def test_rolling_update_is_forward_euler_of_the_paper_rates(controller, kin):
-    """One periodic update adds period * [t_y1.w_t1, -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]."""
+def turns(kin, q, dq, frames):
+    """[t_y1.dw_1, -t_y2.dw_2, t_x1.dw_1, t_x2.dw_2] with dw_i = J_wi(q) dq_i: the rates'
+    projections of a joint displacement dq at q."""
+    return expected_rates(kin, q, dq, frames)
+
+
+def test_continuous_rolling_rates_are_the_paper_rates(kin):
+    """With control_period 0 the rolling angles' derivatives are [t_y1.w_t1, -t_y2.w_t2,
+    t_x1.w_t1, t_x2.w_t2] on the controller's frames."""
+    controller = PinchController(ControllerConfig(**{**CONFIG.__dict__, "control_period": 0.0}))
     rng = np.random.default_rng(3)
     for _ in range(N_RANDOM):
         q, v, frames, rolling = random_case(kin, rng)
-        context = make_context(controller, q, v, frames, rolling)
-        updated = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector().value()
-        np.testing.assert_allclose(
-            updated - rolling, CONFIG.control_period * expected_rates(kin, q, v, frames),
-            rtol=1e-6, atol=1e-10)
+        context = controller.CreateDefaultContext()
+        controller.GetInputPort("finger_state").FixValue(context, np.concatenate([q, v]))
+        controller.GetInputPort("contact_frames").FixValue(context, frames)
+        context.SetContinuousState(rolling)
+        np.testing.assert_allclose(controller.EvalTimeDerivatives(context).CopyToVector(),
+                                   expected_rates(kin, q, v, frames), rtol=1e-6, atol=1e-10)
+
+
+def test_rolling_update_adds_the_tips_rotations_since_the_previous_step(controller, kin):
+    """One periodic update adds the rates' projections of the joint displacement since the
+    previous step (none at the first step), records this step's q, and the torques already use
+    the advanced angles."""
+    rng = np.random.default_rng(3)
+    for _ in range(N_RANDOM):
+        q, v, frames, rolling = random_case(kin, rng)
+        previous = q - rng.normal(scale=1e-3, size=NUM_JOINTS)
+        context = make_context(controller, q, v, frames, rolling, previous)
+        updated = controller.EvalUniquePeriodicDiscreteUpdate(context)
+        advanced = rolling + turns(kin, q, q - previous, frames)
+        np.testing.assert_allclose(updated.get_vector(0).value(), advanced, rtol=1e-6, atol=1e-10)
+        np.testing.assert_array_equal(updated.get_vector(1).value(), np.concatenate([[1.0], q]))
+        np.testing.assert_allclose(controller.GetOutputPort("joint_torques").Eval(context),
+                                   paper_torques(kin, q, v, frames, advanced), rtol=1e-6, atol=1e-7)
+        first = make_context(controller, q, v, frames, rolling)
+        np.testing.assert_array_equal(
+            controller.EvalUniquePeriodicDiscreteUpdate(first).get_vector(0).value(), rolling)
+
+
+def integrate_along(controller, samples, frames):
+    """The rolling angles after periodic updates fed the joint positions ``samples`` in turn (the
+    velocity input is left at zero: only the displacements between updates integrate)."""
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("contact_frames").FixValue(context, frames)
+    state = controller.GetInputPort("finger_state")
+    for q in samples:
+        state.FixValue(context, np.concatenate([q, np.zeros(NUM_JOINTS)]))
+        context.SetDiscreteState(controller.EvalUniquePeriodicDiscreteUpdate(context))
+    return context.get_discrete_state(0).value().copy()
+
+
+def test_rolling_angles_integrate_the_rates_along_a_path_however_it_is_sampled(controller, kin):
+    """Along q(s) = q0 + s dq, s in [0, 1], the angles match the integral of the paper's rates
+    (Simpson's rule on the independent rates): sampled evenly, and sampled with states repeated
+    (a late hand status read twice) or missing (a dropped one), which v dt would count twice or
+    lose."""
+    rng = np.random.default_rng(4)
+    q0, _, frames, _ = random_case(kin, rng)
+    dq = rng.uniform(-0.05, 0.05, NUM_JOINTS)
+    s = np.linspace(0.0, 1.0, 201)
+    rates = np.array([turns(kin, q0 + sk * dq, dq, frames) for sk in s])
+    expected = (s[1] - s[0]) / 3 * (rates[0] + rates[-1] + 4 * rates[1:-1:2].sum(axis=0)
+                                   + 2 * rates[2:-1:2].sum(axis=0))
+    assert np.max(np.abs(expected)) > 1e-3  # the path does roll the tips
+    even = np.linspace(0.0, 1.0, 101)
+    irregular = [sk for sk in even if rng.random() > 0.3 or sk in (0.0, 1.0)
+                 for _ in range(rng.integers(1, 4))]
+    for path in (even, irregular):
+        np.testing.assert_allclose(integrate_along(controller, [q0 + sk * dq for sk in path],
+                                                   frames), expected, rtol=1e-3, atol=1e-6)
 
 
 def test_rolling_update_runs_at_the_control_period(controller, kin):
-    """The update is periodic at control_period from t = 0: three updates by t = 2.5 periods."""
+    """The update is periodic at control_period from t = 0: by t = 2.5 periods three updates,
+    the first one recording q, the next two adding nothing at a fixed q."""
     attribute = controller.GetUniquePeriodicDiscreteUpdateAttribute()
     assert attribute.period_sec() == CONFIG.control_period and attribute.offset_sec() == 0.0
     rng = np.random.default_rng(4)
@@ -232,9 +300,8 @@ def test_rolling_update_runs_at_the_control_period(controller, kin):
     context = make_context(controller, q, v, frames, rolling)
     simulator = Simulator(controller, context)
     simulator.AdvanceTo(2.5 * CONFIG.control_period)
-    np.testing.assert_allclose(
-        context.get_discrete_state_vector().value() - rolling,
-        3 * CONFIG.control_period * expected_rates(kin, q, v, frames), rtol=1e-6, atol=1e-10)
+    np.testing.assert_allclose(context.get_discrete_state(0).value(), rolling, atol=1e-12)
+    np.testing.assert_array_equal(context.get_discrete_state(1).value(), np.concatenate([[1.0], q]))
 
 
 # Eq. (psiall) with one rolling angle a nonzero: the tip moments m_i = -r f_d [(-1)^(i+1) t_xi sin psi

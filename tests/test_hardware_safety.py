@@ -15,7 +15,7 @@ from hardware_peer import LockstepPeer, corrupt_command, corrupt_status
 from pinch_drake.hand import make_finger_plant
 from pinch_drake.hardware.commands import wait_for_status
 from pinch_drake.hardware.config import HardwareConfig
-from pinch_drake.hardware.controller import build_hardware_controller
+from pinch_drake.hardware.controller import build_hardware_controller, start_from_status
 from pinch_drake.hardware.lcmtypes import hand_command_t
 from pinch_drake.hardware.protocol import MODE_HOLD, MODE_NONE, MODE_POSITION, MODE_TORQUE, Reason
 from pinch_drake.hardware.safety import NEVER, CommandGuard, HandDriver, joint_limits
@@ -286,3 +286,25 @@ def test_torque_limits_are_derived_from_the_fingertip_force():
     np.testing.assert_allclose(LIMITS.torque[:4], LIMITS.torque[4:])
     given = joint_limits(PLANT, INSTANCES, dc.replace(CONFIG, torque_limits=[1, 2, 3, 4]), 0.015)
     np.testing.assert_allclose(given.torque, [1, 2, 3, 4] * 2)
+
+
+def test_the_controller_starts_from_the_hands_first_status(peer):
+    """`pinch-drake hardware` starts the diagram from the status it waited for: from the first
+    tick the controller measures it, even before its own subscriber has a message, so its
+    rolling angles (which integrate joint displacements) do not jump when one arrives."""
+    peer.run(0.002)
+    first = peer.first_status
+    assert np.linalg.norm(first.position) > 0.5
+    lcm = DrakeLcm("memq://")
+    diagram = build_hardware_controller(peer.scenario, lcm, CONFIG)
+    simulator = Simulator(diagram)
+    start_from_status(diagram, simulator.get_mutable_context(), first)
+    simulator.AdvanceTo(0.003)
+    lcm.Publish(CONFIG.status_channel, first.encode())  # the same status, arriving late
+    simulator.AdvanceTo(0.006)
+    log = {name: diagram.GetSubsystemByName(f"log.{name}").FindLog(simulator.get_context()).data()
+           for name in ("finger_state", "rolling_angles")}
+    np.testing.assert_array_equal(log["finger_state"],
+                                  np.concatenate([first.position, first.velocity])[:, None]
+                                  * np.ones(log["finger_state"].shape[1]))
+    np.testing.assert_array_equal(log["rolling_angles"], 0.0)

@@ -17,10 +17,13 @@ class PinchController(LeafSystem):
 
     Input ports: ``finger_state`` [q1; q2; v1; v2] and ``contact_frames`` [t_x1, t_y1, t_x2, t_y2]
     (hand frame). Output ports: ``joint_torques`` [u1; u2] and ``rolling_angles``
-    [phi1, phi2, psi1, psi2]. The rolling angles are discrete state integrated at the control period
-    (forward Euler) from phi1' = t_y1.w_t1, phi2' = -t_y2.w_t2, psi1' = t_x1.w_t1, psi2' = t_x2.w_t2;
-    with ``control_period`` 0 they are continuous state, the continuous-time controller of the
-    paper's appendix (for the reference station and the passivity analysis).
+    [phi1, phi2, psi1, psi2]. The rolling angles integrate phi1' = t_y1.w_t1, phi2' = -t_y2.w_t2,
+    psi1' = t_x1.w_t1, psi2' = t_x2.w_t2. With a ``control_period`` they are discrete state,
+    advanced at each period by the tips' rotations since the previous one (w_ti dt = J_wi dq,
+    control.step_kernel.step; a second discrete group keeps [1, q] of that step), and the torques
+    use the angles so advanced; with ``control_period`` 0 they are continuous state, the
+    continuous-time controller of the paper's appendix (for the reference station and the
+    passivity analysis).
 
     Optional input ``enabled`` (GraspPhaseLogic ``grasping``; unconnected: always on): below 0.5,
     the torques are zero and each update sets the rolling angles to zero, so they start at zero
@@ -48,22 +51,23 @@ class PinchController(LeafSystem):
         n = self._n = hand.num_joints
         self.tip_frames = tip_frames(self.plant, instances)
         self._chains = step_kernel.tip_chains(self.plant, self.tip_frames)
-        self._params = step_kernel.params(config.f_d, config.r, config.control_period,
-                                          hand.tangent_reference,
+        self._params = step_kernel.params(config.f_d, config.r, hand.tangent_reference,
                                           np.tile(np.asarray(config.K_v, dtype=float), 2))
         self._period = config.control_period
+        self._never_stepped = np.zeros(1 + n)
         self._state_port = self.DeclareVectorInputPort("finger_state", 2 * n)
         self._frames_port = self.DeclareVectorInputPort("contact_frames", 12)
         self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
         if self._period > 0:
             self._rolling = self.DeclareDiscreteState(4)
+            self._previous = self.DeclareDiscreteState(1 + n)  # [stepped yet, q there]
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._integrate_rolling)
             rolling_ticket = self.xd_ticket()
         else:
             self.DeclareContinuousState(4)
             rolling_ticket = self.xc_ticket()
-        # step_kernel.step's [torques (n); rolling rates (4); next rolling angles (4); controller
-        # frames (12)] and enabled (1), computed in place once per input and state change, for
+        # step_kernel.step's [torques (n); rolling rates (4); rolling angles after this step (4);
+        # controller frames (12)] and enabled (1), computed in place once per input and state change, for
         # the outputs and the update alike.
         self._step = self.DeclareCacheEntry(
             "step", ValueProducer(allocate=AbstractValue.Make(np.zeros(n + 21)).Clone,
@@ -86,6 +90,11 @@ class PinchController(LeafSystem):
             return context.get_discrete_state(self._rolling).value()
         return context.get_continuous_state_vector().CopyToVector()
 
+    def _previous_step(self, context) -> np.ndarray:
+        if self._period > 0:
+            return context.get_discrete_state(self._previous).value()
+        return self._never_stepped
+
     def _enabled(self, context) -> bool:
         return not self._enabled_port.HasValue(context) or self._enabled_port.Eval(context)[0] > 0.5
 
@@ -97,7 +106,8 @@ class PinchController(LeafSystem):
         measured = self._frames_port.Eval(context)
         c = self._chains
         status = step_kernel.step(self._state_port.Eval(context), measured,
-                                  self._rolling_angles(context), c.joints, c.index, c.tip,
+                                  self._rolling_angles(context), self._previous_step(context),
+                                  c.joints, c.index, c.tip,
                                   self._params, out)
         if status == step_kernel.NONFINITE_STATE:
             raise RuntimeError(f"PinchController: non-finite finger_state at t = {context.get_time()}")
@@ -106,9 +116,11 @@ class PinchController(LeafSystem):
         out[-1] = 1.0
 
     def _integrate_rolling(self, context, discrete_state) -> None:
-        # Forward Euler, in the step; zeros while not enabled.
+        # The angles the step advanced (zeros while not enabled) and the q they were advanced to.
         n = self._n
         discrete_state.set_value(self._rolling, self._step.Eval(context)[n + 4:n + 8])
+        discrete_state.set_value(self._previous,
+                                 np.concatenate([[1.0], self._state_port.Eval(context)[:n]]))
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         if self._period > 0:

@@ -135,25 +135,29 @@ def tip_kinematics(q, joints, index, tip, J, p_tips) -> None:
                 J[6 * k + 3 + i, column] = v[i]
 
 
-# ``step``'s params: [f_d, r, control period, reference axis (3), K_v (num_v)].
-F_D, RADIUS, PERIOD, REFERENCE, K_V = 0, 1, 2, slice(3, 6), 6
+# ``step``'s params: [f_d, r, reference axis (3), K_v (num_v)].
+F_D, RADIUS, REFERENCE, K_V = 0, 1, slice(2, 5), 5
 NONFINITE_STATE = 5  # the status of a non-finite x (1-4: contact_frames.mirror_status)
 
 
-def params(f_d: float, r: float, period: float, reference, K_v) -> np.ndarray:
-    return np.concatenate([[f_d, r, period], reference, K_v])
+def params(f_d: float, r: float, reference, K_v) -> np.ndarray:
+    return np.concatenate([[f_d, r], reference, K_v])
 
 
 @numba.njit(cache=True)
-def step(x, measured, rolling, joints, index, tip, params, out) -> int:
-    """One controller step into ``out`` = [torques (num_v); rates (4); the rolling angles after
-    one forward-Euler step of the control period (4); controller frames (12)]. Returns 0, or
-    NONFINITE_STATE, or the status of contact_frames.mirror_status (``out`` is then not valid).
+def step(x, measured, rolling, previous, joints, index, tip, params, out) -> int:
+    """One controller step into ``out`` = [torques (num_v); rates (4); rolling angles (4);
+    controller frames (12)]. Returns 0, or NONFINITE_STATE, or the status of
+    contact_frames.mirror_status (``out`` is then not valid).
 
     x = [q; v] of both fingers; measured: the contact_frames input (only its normals are used);
-    rolling = [phi1, phi2, psi1, psi2]; params as ``params``. torques = eq. (control) with
-    eq. (psiall) on the mirror frames; rates = [phi1', phi2', psi1', psi2'] = [t_y1.w_t1,
-    -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2].
+    rolling = [phi1, phi2, psi1, psi2] at the previous step and previous = [1, q there] (or
+    [0, ...] before a first step); params as ``params``. rates = [phi1', phi2', psi1', psi2'] =
+    [t_y1.w_t1, -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]. The rolling angles advance by the same
+    projections of the tips' rotations since the previous step, w_ti dt = J_wi (q - q_previous):
+    the displacement, not v dt, so that a state sampled late, twice or not at all (a hand's status
+    stream) neither loses nor repeats rolling. torques = eq. (control) with eq. (psiall) on the
+    mirror frames and these rolling angles.
     """
     for value in x:
         if not np.isfinite(value):
@@ -169,9 +173,27 @@ def step(x, measured, rolling, joints, index, tip, params, out) -> int:
     status = mirror_status(measured, t1t2, params[REFERENCE], frames)
     if status:
         return status
+    w = np.zeros(6)  # [w_t1; w_t2]
+    turn = np.zeros(6)  # the tips' rotations since the previous step
+    for column in range(num_v):
+        v = x[num_v + column]
+        dq = x[column] - previous[1 + column] if previous[0] else 0.0
+        for i in range(3):
+            w[i] += J[i, column] * v
+            w[3 + i] += J[6 + i, column] * v
+            turn[i] += J[i, column] * dq
+            turn[3 + i] += J[6 + i, column] * dq
+    rates, angles = out[num_v:num_v + 4], out[num_v + 4:num_v + 8]
+    for signal, spin in ((rates, w), (angles, turn)):
+        signal[0] = _dot(frames[3:6], spin[0:3])
+        signal[1] = -_dot(frames[9:12], spin[3:6])
+        signal[2] = _dot(frames[0:3], spin[0:3])
+        signal[3] = _dot(frames[6:9], spin[3:6])
+    for i in range(4):
+        angles[i] += rolling[i]
     f_d, r = params[F_D], params[RADIUS]
-    a = -r * f_d * np.sin(rolling[2] - rolling[3])  # eq. (psiall)
-    b = r * f_d * np.sin(rolling[1] - rolling[0])
+    a = -r * f_d * np.sin(angles[2] - angles[3])  # eq. (psiall)
+    b = r * f_d * np.sin(angles[1] - angles[0])
     # Tip wrenches [tau; f]: finger 1 pushes along +t1t2, finger 2 along -t1t2; the rolling
     # terms -r f_d [(-1)^(i+1) t_xi sin(psi) - t_yi sin(phi)].
     wrench = np.empty(12)
@@ -180,20 +202,9 @@ def step(x, measured, rolling, joints, index, tip, params, out) -> int:
         wrench[3 + i] = f_d * t1t2[i]
         wrench[6 + i] = b * frames[9 + i] - a * frames[6 + i]
         wrench[9 + i] = -f_d * t1t2[i]
-    w = np.zeros(6)  # [w_t1; w_t2]
     for column in range(num_v):
-        v = x[num_v + column]
-        torque = -params[K_V + column] * v
+        torque = -params[K_V + column] * x[num_v + column]
         for row in range(12):
             torque += wrench[row] * J[row, column]
         out[column] = torque
-        for i in range(3):
-            w[i] += J[i, column] * v
-            w[3 + i] += J[6 + i, column] * v
-    out[num_v] = _dot(frames[3:6], w[0:3])
-    out[num_v + 1] = -_dot(frames[9:12], w[3:6])
-    out[num_v + 2] = _dot(frames[0:3], w[0:3])
-    out[num_v + 3] = _dot(frames[6:9], w[3:6])
-    for i in range(4):
-        out[num_v + 4 + i] = rolling[i] + params[PERIOD] * out[num_v + i]
     return 0

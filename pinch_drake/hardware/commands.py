@@ -220,7 +220,7 @@ def fake_hand_log(diagram, context, scenario, wall_time_s: float):
     v0 = plant.num_positions() + plant.GetBodyByName("object").floating_velocities_start_in_v()
     signals["object_velocity"] = signals["plant_state"][v0:v0 + 6]
     signals["rolling_angles"] = observed_rolling_angles(
-        scenario, t, signals["finger_state"], signals["contact_frames"], signals["command_mode"][0])
+        scenario, t, signals["finger_state"], signals["contact_frames"], signals["command_header"])
     return SimulationLog(scenario, t, signals, wall_time_s)
 
 

@@ -3,6 +3,7 @@ and for a scenario with ``phases`` the grasp's GraspPhaseLogic on the tactile co
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
@@ -63,9 +64,13 @@ def build_hardware_controller(scenario: Scenario, lcm: DrakeLcm,
 
 
 def start_from_status(diagram: Diagram, context, status: hand_status_t) -> None:
-    """Before the first tick: a grasp's closing starts from the joint positions of the hand's
-    first status (the scenario's ``initial.q`` is where simulation puts the fingers; the hand
-    may be elsewhere, and a position command that starts elsewhere jumps)."""
+    """Before the first tick: the station's StatusMonitor starts from the hand's first status
+    (validated by the caller), and a grasp's closing from its joint positions (the scenario's
+    ``initial.q`` is where simulation puts the fingers; the hand may be elsewhere, and a position
+    command that starts elsewhere jumps)."""
+    monitor = diagram.GetSubsystemByName("station").GetSubsystemByName("status_monitor")
+    monitor.start_from(monitor.GetMyMutableContextFromRoot(context), status.seq,
+                       np.concatenate([status.position, status.velocity]), status.torque_measured)
     if diagram.HasSubsystemNamed("phase_logic"):
         logic = diagram.GetSubsystemByName("phase_logic")
         logic.set_start_position(logic.GetMyMutableContextFromRoot(context), status.position)

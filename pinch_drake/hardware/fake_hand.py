@@ -40,8 +40,8 @@ from pinch_drake.station.hardware import SENSOR_IDS, joint_names
 FAKE_HAND_LOGGED = {
     **{name: source for name, source in LOGGED.items() if source[0] == "station"},
     "joint_torques": ("driver", "torque"),
+    "command_header": ("command_receiver", "header"),
     "driver": ("driver", "driver"),
-    "command_mode": ("driver", "command_mode"),
     "driver_counts": ("driver", "counts"),
 }
 
@@ -106,7 +106,7 @@ def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
             channel, lcm_type, lcm, publish_period=every, publish_offset=offset))
         builder.Connect(system.get_output_port(), publisher.get_input_port())
 
-    systems = {"station": station, "driver": driver}
+    systems = {"station": station, "driver": driver, "command_receiver": command}
     for name, (system, port) in FAKE_HAND_LOGGED.items():
         logger = LogVectorOutput(systems[system].GetOutputPort(port), builder, log_period)
         logger.set_name(f"log.{name}")
@@ -124,14 +124,16 @@ def reserve_logs(diagram: Diagram, context, seconds: float, log_period: float = 
 
 
 def observed_rolling_angles(scenario: Scenario, t: np.ndarray, finger_state: np.ndarray,
-                            contact_frames: np.ndarray, command_mode: np.ndarray) -> np.ndarray:
+                            contact_frames: np.ndarray, command_header: np.ndarray) -> np.ndarray:
     """The rolling angles [phi1, phi2, psi1, psi2] x samples (eq. psiall) of the hand's own motion,
     as the deployed controller integrates them from its measurements: a PinchController's
     discrete update at the log period, fed the logged finger state and true contact frames.
 
-    Like the controller's, they are zero until the hand obeys its commands and while they are
-    position commands (a grasp's closing, when GraspPhaseLogic disables the controller), i.e.
-    they integrate while the newest accepted command is in torque mode or a hold of the guard.
+    Like the controller's, they are zero before its first command and while its commands are
+    position commands (a grasp's closing, when GraspPhaseLogic disables the controller), and they
+    integrate from the state its torque or hold commands were computed from: each logged command
+    (``command_header`` [present, valid, seq, status_seq, mode], received by the hand whether or
+    not it obeyed) names that state's status, sent at t = status_seq x period.
     """
     period = float(np.median(np.diff(t)))
     controller = PinchController(dc.replace(scenario.controller, control_period=period),
@@ -139,12 +141,19 @@ def observed_rolling_angles(scenario: Scenario, t: np.ndarray, finger_state: np.
     context = controller.CreateDefaultContext()
     ports = [controller.GetInputPort(name)
              for name in ("finger_state", "contact_frames", "enabled")]
-    integrating = np.isin(command_mode, (MODE_TORQUE, MODE_HOLD)).astype(float)
+    present, valid, _, status_seq, mode = command_header
+    received = (present > 0) & (valid > 0)
+    computed_at = status_seq[received] * scenario.controller.control_period
+    order = np.argsort(computed_at, kind="stable")
+    newest = np.searchsorted(computed_at[order], t, side="right") - 1
+    integrating = np.where(newest >= 0, np.isin(mode[received][order][newest],
+                                                (MODE_TORQUE, MODE_HOLD)), False).astype(float)
+    rolling = controller.GetOutputPort("rolling_angles")
     angles = np.empty((4, t.size))
     for k in range(t.size):
-        angles[:, k] = context.get_discrete_state_vector().value()
         for port, value in zip(ports, (finger_state[:, k], contact_frames[:, k],
                                        integrating[k:k + 1])):
             port.FixValue(context, value)
-        context.SetDiscreteState(controller.EvalUniquePeriodicDiscreteUpdate(context).value())
+        context.SetDiscreteState(controller.EvalUniquePeriodicDiscreteUpdate(context))
+        angles[:, k] = rolling.Eval(context)
     return angles

@@ -123,6 +123,17 @@ class StatusMonitor(_Guard):
             self.DeclareVectorOutputPort(name, size, self._output(name),
                                          {self._decision.ticket()})
 
+    def start_from(self, context, seq: int, x: np.ndarray, tau: np.ndarray) -> None:
+        """Makes status ``seq`` (state x, torque tau) the newest accepted, arrived now: one the
+        deploy loop received and validated before its first tick, so that ``state_measured`` is
+        the hand's from that tick on (never the zeros, which the controller would take for a
+        jump of the joints)."""
+        n, H = self._n, self._HEAD
+        s = self._state(context).copy()
+        s[:5] = [1.0, seq, context.get_time(), seq, s[4] + 1]
+        s[H:H + 2 * n], s[H + 2 * n:] = x, tau
+        context.SetDiscreteState(self._xd, s)
+
     def _decide(self, context):
         n, H = self._n, self._HEAD
         s = self._state(context).copy()
