@@ -32,9 +32,8 @@ RATE = 0.5
 LEAD_S = 1.0  # wall seconds the fake hand runs alone before the controller starts
 RAMP_TICKS = 30  # after a hold the torques ramp up again at the rate limit (<= 27 ticks)
 # Each process on a core of its own under SCHED_FIFO (root is needed for the namespace anyway):
-# under CFS, with the machine shared, each loses up to 15 % of its ticks, and a controller that
-# loses ticks integrates its rolling angles (eq. psiall) over less time than the hand moved, so it
-# settles where phi misses beta_phi by 0.6-0.75 deg (measured at load 3; criterion 0.5 deg).
+# under CFS, with the machine shared, each loses up to 15 % of its ticks. (The rolling angles no
+# longer depend on that: they integrate joint displacements, not v dt.)
 CPUS = sorted(os.sched_getaffinity(0))
 PINNED = {"fake_hand": CPUS[-1], "hardware": CPUS[0]}
 OPTIONS = {side: f"--fifo-priority 10 --cpu {cpu}" for side, cpu in PINNED.items()}
@@ -51,8 +50,8 @@ class Deployment:
 
 
 DEPLOYMENTS = {"cube": Deployment("sim_cube", "sim_cube", 8.0, 6.5, record=True),
-               # A quarter of real time: the SMG's 10 N grasp is the one whose rolling angles a
-               # lost tick throws off most (1.6 deg of beta_phi at half real time, load 5).
+               # A quarter of real time: the SMG's fake hand (three fingers, 10 N) is the
+               # slower to step.
                "smg": Deployment("sim_smg_cube", "hardware_smg", 8.0, 6.5, rate=0.25)}
 SMG_IN_PROCESS_SECONDS = 4.0  # sim_smg_cube settles in 2.9 s in process
 
