@@ -206,7 +206,7 @@ def time_controller_steps(controller, logs: dict, samples: int, warmup: int = 10
     frames_port = controller.GetInputPort("contact_frames")
     torques = controller.GetOutputPort("joint_torques")
     X, F, R = logs["finger_state"], logs["contact_frames"], logs["rolling_angles"]
-    n_states = X.shape[1]
+    n_states, n_q = X.shape[1], X.shape[0] // 2
     clock, cpu_clock = time.perf_counter_ns, time.thread_time_ns
     eval_ns = np.empty(samples, dtype=np.int64)
     update_ns = np.empty(samples, dtype=np.int64)
@@ -215,7 +215,7 @@ def time_controller_steps(controller, logs: dict, samples: int, warmup: int = 10
         j = k % n_states
         state_port.FixValue(context, X[:, j])
         frames_port.FixValue(context, F[:, j])
-        context.SetDiscreteState(0, R[:, j])
+        context.SetDiscreteState(np.r_[R[:, j], 1.0, X[:n_q, j - 1]])  # rolling, last step's q
         c0 = cpu_clock()
         t0 = clock()
         torques.Eval(context)

@@ -136,9 +136,8 @@ def make_context(controller, q, v, frames, rolling, previous_q=None):
     context = controller.CreateDefaultContext()
     controller.GetInputPort("finger_state").FixValue(context, np.concatenate([q, v]))
     controller.GetInputPort("contact_frames").FixValue(context, frames)
-    context.SetDiscreteState(0, np.asarray(rolling, dtype=float))
-    if previous_q is not None:
-        context.SetDiscreteState(1, np.concatenate([[1.0], previous_q]))
+    stepped = np.r_[0.0, np.zeros(NUM_JOINTS)] if previous_q is None else np.r_[1.0, previous_q]
+    context.SetDiscreteState(np.concatenate([rolling, stepped]))
     return context
 
 
@@ -157,7 +156,7 @@ def random_case(kin, rng):
 
 def test_ports_and_attributes_have_the_documented_sizes(controller):
     """finger_state 16, contact_frames 12, enabled 1 (optional) in; joint_torques 8, rolling_angles
-    4, controller_frames 12 out; 4 rolling states and [stepped yet, q there]."""
+    4, controller_frames 12 out; discrete state [4 rolling angles, stepped yet, q there]."""
     assert controller.GetInputPort("finger_state").size() == 2 * NUM_JOINTS == 16
     assert controller.GetInputPort("contact_frames").size() == 12
     assert controller.GetOutputPort("joint_torques").size() == NUM_JOINTS == 8
@@ -166,9 +165,9 @@ def test_ports_and_attributes_have_the_documented_sizes(controller):
     assert controller.GetOutputPort("controller_frames").size() == 12
     assert controller.num_input_ports() == 3 and controller.num_output_ports() == 3
     context = controller.CreateDefaultContext()
-    assert context.num_discrete_state_groups() == 2
-    np.testing.assert_array_equal(context.get_discrete_state(0).value(), np.zeros(4))
-    np.testing.assert_array_equal(context.get_discrete_state(1).value(), np.zeros(1 + NUM_JOINTS))
+    assert context.num_discrete_state_groups() == 1
+    np.testing.assert_array_equal(context.get_discrete_state_vector().value(),
+                                  np.zeros(5 + NUM_JOINTS))
     plant = controller.plant
     assert plant.is_finalized()
     assert plant.num_positions() == plant.num_velocities() == NUM_JOINTS
@@ -246,15 +245,15 @@ def test_rolling_update_adds_the_tips_rotations_since_the_previous_step(controll
         q, v, frames, rolling = random_case(kin, rng)
         previous = q - rng.normal(scale=1e-3, size=NUM_JOINTS)
         context = make_context(controller, q, v, frames, rolling, previous)
-        updated = controller.EvalUniquePeriodicDiscreteUpdate(context)
+        updated = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector().value()
         advanced = rolling + turns(kin, q, q - previous, frames)
-        np.testing.assert_allclose(updated.get_vector(0).value(), advanced, rtol=1e-6, atol=1e-10)
-        np.testing.assert_array_equal(updated.get_vector(1).value(), np.concatenate([[1.0], q]))
+        np.testing.assert_allclose(updated[:4], advanced, rtol=1e-6, atol=1e-10)
+        np.testing.assert_array_equal(updated[4:], np.r_[1.0, q])
         np.testing.assert_allclose(controller.GetOutputPort("joint_torques").Eval(context),
                                    paper_torques(kin, q, v, frames, advanced), rtol=1e-6, atol=1e-7)
         first = make_context(controller, q, v, frames, rolling)
         np.testing.assert_array_equal(
-            controller.EvalUniquePeriodicDiscreteUpdate(first).get_vector(0).value(), rolling)
+            controller.EvalUniquePeriodicDiscreteUpdate(first).get_vector().value()[:4], rolling)
 
 
 def integrate_along(controller, samples, frames):
@@ -266,7 +265,7 @@ def integrate_along(controller, samples, frames):
     for q in samples:
         state.FixValue(context, np.concatenate([q, np.zeros(NUM_JOINTS)]))
         context.SetDiscreteState(controller.EvalUniquePeriodicDiscreteUpdate(context))
-    return context.get_discrete_state(0).value().copy()
+    return controller.GetOutputPort("rolling_angles").Eval(context).copy()
 
 
 def test_rolling_angles_integrate_the_rates_along_a_path_however_it_is_sampled(controller, kin):
@@ -300,8 +299,8 @@ def test_rolling_update_runs_at_the_control_period(controller, kin):
     context = make_context(controller, q, v, frames, rolling)
     simulator = Simulator(controller, context)
     simulator.AdvanceTo(2.5 * CONFIG.control_period)
-    np.testing.assert_allclose(context.get_discrete_state(0).value(), rolling, atol=1e-12)
-    np.testing.assert_array_equal(context.get_discrete_state(1).value(), np.concatenate([[1.0], q]))
+    np.testing.assert_allclose(context.get_discrete_state_vector().value(), np.r_[rolling, 1.0, q],
+                               atol=1e-12)
 
 
 # Eq. (psiall) with one rolling angle a nonzero: the tip moments m_i = -r f_d [(-1)^(i+1) t_xi sin psi

@@ -170,14 +170,13 @@ def test_disabled_controller_outputs_zero_and_resets_its_rolling_angles():
     controller.GetInputPort("finger_state").FixValue(context, np.r_[CLOSING_Q, np.ones(8)])
     controller.GetInputPort("contact_frames").FixValue(context, np.r_[1, 0, 0, 0, 1, 0, -1, 0, 0,
                                                                       0, 1, 0])
-    context.SetDiscreteState(0, np.array([0.1, -0.2, 0.3, 0.05]))
+    context.SetDiscreteState(np.r_[0.1, -0.2, 0.3, 0.05, np.zeros(9)])
     controller.GetInputPort("enabled").FixValue(context, [1.0])
     assert np.abs(controller.GetOutputPort("joint_torques").Eval(context)).max() > 0
     controller.GetInputPort("enabled").FixValue(context, [0.0])
     np.testing.assert_array_equal(controller.GetOutputPort("joint_torques").Eval(context), 0)
     update = controller.EvalUniquePeriodicDiscreteUpdate(context)
-    np.testing.assert_array_equal(update.get_vector(0).value(), 0)
-    np.testing.assert_array_equal(update.get_vector(1).value(), np.r_[1.0, CLOSING_Q])
+    np.testing.assert_array_equal(update.get_vector().value(), np.r_[np.zeros(4), 1.0, CLOSING_Q])
 
 
 def test_phase_fields_are_validated():

@@ -20,7 +20,8 @@ class PinchController(LeafSystem):
     [phi1, phi2, psi1, psi2]. The rolling angles integrate phi1' = t_y1.w_t1, phi2' = -t_y2.w_t2,
     psi1' = t_x1.w_t1, psi2' = t_x2.w_t2. With a ``control_period`` they are discrete state,
     advanced at each period by the tips' rotations since the previous one (w_ti dt = J_wi dq,
-    control.step_kernel.step; a second discrete group keeps [1, q] of that step), and the torques
+    control.step_kernel.step; the discrete state is [phi1, phi2, psi1, psi2, 1, q of that step],
+    step_kernel's ``memory``, the tail 0 before a first step), and the torques
     use the angles so advanced; with ``control_period`` 0 they are continuous state, the
     continuous-time controller of the paper's appendix (for the reference station and the
     passivity analysis).
@@ -54,60 +55,59 @@ class PinchController(LeafSystem):
         self._params = step_kernel.params(config.f_d, config.r, hand.tangent_reference,
                                           np.tile(np.asarray(config.K_v, dtype=float), 2))
         self._period = config.control_period
-        self._never_stepped = np.zeros(1 + n)
+        self._never_stepped = np.zeros(1 + n)  # memory's tail for the continuous controller
         self._state_port = self.DeclareVectorInputPort("finger_state", 2 * n)
         self._frames_port = self.DeclareVectorInputPort("contact_frames", 12)
         self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
+        k = step_kernel
         if self._period > 0:
-            self._rolling = self.DeclareDiscreteState(4)
-            self._previous = self.DeclareDiscreteState(1 + n)  # [stepped yet, q there]
+            # step_kernel's memory: the rolling angles, then [1, q] of the step that made them.
+            self._memory = self.DeclareDiscreteState(k.PREVIOUS_Q + n)
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._integrate_rolling)
-            rolling_ticket = self.xd_ticket()
+            memory_ticket = self.xd_ticket()
         else:
             self.DeclareContinuousState(4)
-            rolling_ticket = self.xc_ticket()
-        # step_kernel.step's [torques (n); rolling rates (4); rolling angles after this step (4);
-        # controller frames (12)] and enabled (1), computed in place once per input and state change, for
-        # the outputs and the update alike.
+            memory_ticket = self.xc_ticket()
+        # step_kernel.step's out (torques, rates, controller frames, next memory) and enabled,
+        # computed in place once per input and state change, for the outputs and the update alike.
+        self._next = slice(n + k.NEXT, n + k.NEXT + k.PREVIOUS_Q + n)
         self._step = self.DeclareCacheEntry(
-            "step", ValueProducer(allocate=AbstractValue.Make(np.zeros(n + 21)).Clone,
+            "step", ValueProducer(allocate=AbstractValue.Make(np.zeros(self._next.stop + 1)).Clone,
                                   calc=self._calc_step),
             {self._state_port.ticket(), self._frames_port.ticket(), self._enabled_port.ticket(),
-             rolling_ticket})
+             memory_ticket})
         self.DeclareVectorOutputPort(
             "joint_torques", n, lambda context, output: output.SetFromVector(
                 self._step.Eval(context)[:n]),
             prerequisites_of_calc={self._step.ticket()})
         self.DeclareVectorOutputPort(
-            "rolling_angles", 4, self._copy_rolling, prerequisites_of_calc={rolling_ticket})
+            "rolling_angles", 4, self._copy_rolling, prerequisites_of_calc={memory_ticket})
         self.DeclareVectorOutputPort(
             "controller_frames", 12, lambda context, output: output.SetFromVector(
-                self._step.Eval(context)[n + 8:n + 20]),
+                self._step.Eval(context)[n + k.FRAMES:n + k.NEXT]),
             prerequisites_of_calc={self._step.ticket()})
 
-    def _rolling_angles(self, context) -> np.ndarray:
+    def _memory_of(self, context) -> np.ndarray:
+        """[rolling angles; stepped yet; q there] (continuous: the angles, never stepped)."""
         if self._period > 0:
-            return context.get_discrete_state(self._rolling).value()
-        return context.get_continuous_state_vector().CopyToVector()
-
-    def _previous_step(self, context) -> np.ndarray:
-        if self._period > 0:
-            return context.get_discrete_state(self._previous).value()
-        return self._never_stepped
+            return context.get_discrete_state(self._memory).value()
+        return np.concatenate([context.get_continuous_state_vector().CopyToVector(),
+                               self._never_stepped])
 
     def _enabled(self, context) -> bool:
         return not self._enabled_port.HasValue(context) or self._enabled_port.Eval(context)[0] > 0.5
 
     def _calc_step(self, context, value) -> None:
-        out = value.get_mutable_value()
+        out, n = value.get_mutable_value(), self._n
         if not self._enabled(context):
-            out[:] = 0.0
+            out[:] = 0.0  # the angles reset and integrate from this q once enabled
+            out[self._next][step_kernel.STEPPED] = 1.0
+            out[self._next][step_kernel.PREVIOUS_Q:] = self._state_port.Eval(context)[:n]
             return
         measured = self._frames_port.Eval(context)
         c = self._chains
         status = step_kernel.step(self._state_port.Eval(context), measured,
-                                  self._rolling_angles(context), self._previous_step(context),
-                                  c.joints, c.index, c.tip,
+                                  self._memory_of(context), c.joints, c.index, c.tip,
                                   self._params, out)
         if status == step_kernel.NONFINITE_STATE:
             raise RuntimeError(f"PinchController: non-finite finger_state at t = {context.get_time()}")
@@ -116,11 +116,7 @@ class PinchController(LeafSystem):
         out[-1] = 1.0
 
     def _integrate_rolling(self, context, discrete_state) -> None:
-        # The angles the step advanced (zeros while not enabled) and the q they were advanced to.
-        n = self._n
-        discrete_state.set_value(self._rolling, self._step.Eval(context)[n + 4:n + 8])
-        discrete_state.set_value(self._previous,
-                                 np.concatenate([[1.0], self._state_port.Eval(context)[:n]]))
+        discrete_state.set_value(self._memory, self._step.Eval(context)[self._next])
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         if self._period > 0:
@@ -128,7 +124,8 @@ class PinchController(LeafSystem):
         step = self._step.Eval(context)
         if not step[-1]:
             raise RuntimeError("PinchController: the enabled input needs control_period > 0")
-        derivatives.get_mutable_vector().SetFromVector(step[self._n:self._n + 4])
+        rates = self._n + step_kernel.RATES
+        derivatives.get_mutable_vector().SetFromVector(step[rates:rates + 4])
 
     def _copy_rolling(self, context, output: BasicVector) -> None:
-        output.SetFromVector(self._rolling_angles(context))
+        output.SetFromVector(self._memory_of(context)[step_kernel.ROLLING])

@@ -144,32 +144,42 @@ def params(f_d: float, r: float, reference, K_v) -> np.ndarray:
     return np.concatenate([[f_d, r], reference, K_v])
 
 
+# The controller's discrete state, ``memory``: [phi1, phi2, psi1, psi2, stepped yet, q (num_v)].
+ROLLING, STEPPED, PREVIOUS_Q = slice(0, 4), 4, 5
+# ``out``: [torques (num_v), rates (4), controller frames (12), memory after this step (5 + num_v)];
+# the offsets of the last three after the torques:
+RATES, FRAMES, NEXT = 0, 4, 16
+
+
 @numba.njit(cache=True)
-def step(x, measured, rolling, previous, joints, index, tip, params, out) -> int:
-    """One controller step into ``out`` = [torques (num_v); rates (4); rolling angles (4);
-    controller frames (12)]. Returns 0, or NONFINITE_STATE, or the status of
-    contact_frames.mirror_status (``out`` is then not valid).
+def step(x, measured, memory, joints, index, tip, params, out) -> int:
+    """One controller step into ``out`` = [torques (num_v); rates (4); controller frames (12);
+    memory after this step: the rolling angles, 1, q]. Returns 0, or NONFINITE_STATE, or the
+    status of contact_frames.mirror_status (``out`` is then not valid).
 
     x = [q; v] of both fingers; measured: the contact_frames input (only its normals are used);
-    rolling = [phi1, phi2, psi1, psi2] at the previous step and previous = [1, q there] (or
-    [0, ...] before a first step); params as ``params``. rates = [phi1', phi2', psi1', psi2'] =
-    [t_y1.w_t1, -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]. The rolling angles advance by the same
-    projections of the tips' rotations since the previous step, w_ti dt = J_wi (q - q_previous):
-    the displacement, not v dt, so that a state sampled late, twice or not at all (a hand's status
-    stream) neither loses nor repeats rolling. torques = eq. (control) with eq. (psiall) on the
-    mirror frames and these rolling angles.
+    memory = [phi1, phi2, psi1, psi2] at the previous step, then 1 and q there (or 0 before a
+    first step); params as ``params``. rates = [phi1', phi2', psi1', psi2'] = [t_y1.w_t1,
+    -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]. The rolling angles advance by the same projections of the
+    tips' rotations since the previous step, w_ti dt = J_wi (q - q_previous): the displacement,
+    not v dt, so that a state sampled late, twice or not at all (a hand's status stream) neither
+    loses nor repeats rolling. torques = eq. (control) with eq. (psiall) on the mirror frames and
+    these rolling angles.
     """
     for value in x:
         if not np.isfinite(value):
             return NONFINITE_STATE
     num_v = x.size // 2
+    nxt = out[num_v + NEXT:2 * num_v + NEXT + PREVIOUS_Q]
+    nxt[STEPPED] = 1.0
+    nxt[PREVIOUS_Q:] = x[:num_v]
     J = np.zeros((12, num_v))
     p_tips = np.empty((2, 3))
     tip_kinematics(x, joints, index, tip, J, p_tips)
     d = (p_tips[1, 0] - p_tips[0, 0], p_tips[1, 1] - p_tips[0, 1], p_tips[1, 2] - p_tips[0, 2])
     norm = np.sqrt(_dot(d, d))
     t1t2 = np.array([d[0] / norm, d[1] / norm, d[2] / norm])
-    frames = out[num_v + 8:num_v + 20]
+    frames = out[num_v + FRAMES:num_v + NEXT]
     status = mirror_status(measured, t1t2, params[REFERENCE], frames)
     if status:
         return status
@@ -177,20 +187,20 @@ def step(x, measured, rolling, previous, joints, index, tip, params, out) -> int
     turn = np.zeros(6)  # the tips' rotations since the previous step
     for column in range(num_v):
         v = x[num_v + column]
-        dq = x[column] - previous[1 + column] if previous[0] else 0.0
+        dq = x[column] - memory[PREVIOUS_Q + column] if memory[STEPPED] else 0.0
         for i in range(3):
             w[i] += J[i, column] * v
             w[3 + i] += J[6 + i, column] * v
             turn[i] += J[i, column] * dq
             turn[3 + i] += J[6 + i, column] * dq
-    rates, angles = out[num_v:num_v + 4], out[num_v + 4:num_v + 8]
+    rates, angles = out[num_v + RATES:num_v + FRAMES], nxt[ROLLING]
     for signal, spin in ((rates, w), (angles, turn)):
         signal[0] = _dot(frames[3:6], spin[0:3])
         signal[1] = -_dot(frames[9:12], spin[3:6])
         signal[2] = _dot(frames[0:3], spin[0:3])
         signal[3] = _dot(frames[6:9], spin[3:6])
     for i in range(4):
-        angles[i] += rolling[i]
+        angles[i] += memory[i]
     f_d, r = params[F_D], params[RADIUS]
     a = -r * f_d * np.sin(angles[2] - angles[3])  # eq. (psiall)
     b = r * f_d * np.sin(angles[1] - angles[0])
