@@ -21,8 +21,8 @@ from pinch_drake.simulation import simulate
 from pinch_drake.station import make_station
 from pinch_drake.station.convex import (Box, ConvexPolytope, Ellipsoid, ImplicitConvexShape,
                                         Sphere)
-from pinch_drake.station.reference import (load_object_model, quaternion_to_rotation,
-                                           set_reference_initial_state)
+from pinch_drake.station.object_model import load_object_model
+from pinch_drake.station.reference import quaternion_to_rotation, set_reference_initial_state
 from pinch_drake.station.sim import analysis_plant
 
 # The closed loop's signals (less the sim plant's state) plus the reference station's own.

@@ -107,7 +107,7 @@ def plot_equilibria(logs, labels, path: str) -> None:
     finger links, tip circles, the object's outline and the lines t1t2 and c1c2."""
     from matplotlib.patches import Circle, Polygon
 
-    from pinch_drake.station.reference import load_object_model
+    from pinch_drake.station.object_model import load_object_model
     from pinch_drake.station.sim import analysis_plant
 
     fig, ax = plt.subplots(figsize=(7, 5))

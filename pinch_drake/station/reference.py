@@ -40,7 +40,7 @@ from pinch_drake.hand import (SIM_HAND, Hand, finger_state_selector, make_finger
                               scenario_hand, tip_frames)
 from pinch_drake.initial import solve_finger_ik, touching_target
 from pinch_drake.scenario import Scenario, ScenarioError
-from pinch_drake.station.object_model import ObjectModel, load_object_model, scenario_object_model
+from pinch_drake.station.object_model import ObjectModel, scenario_object_model
 from pinch_drake.station.sim import analysis_plant, object_pose
 
 BAUMGARTE_TIME = 0.005  # s: T of the constraint stabilisation
