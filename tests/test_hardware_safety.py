@@ -13,7 +13,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from hardware_peer import LockstepPeer, corrupt_command, corrupt_status
 from pinch_drake.hand import make_finger_plant
-from pinch_drake.hardware.commands import wait_for_status
+from pinch_drake.hardware.commands import fake_hand_log, wait_for_status
 from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.controller import build_hardware_controller, start_from_status
 from pinch_drake.hardware.lcmtypes import hand_command_t
@@ -308,3 +308,24 @@ def test_the_controller_starts_from_the_hands_first_status(peer):
                                   np.concatenate([first.position, first.velocity])[:, None]
                                   * np.ones(log["finger_state"].shape[1]))
     np.testing.assert_array_equal(log["rolling_angles"], 0.0)
+
+
+def test_fake_hands_rolling_angles_are_the_controllers(peer):
+    """The fake hand's reconstruction of the rolling angles (observed_rolling_angles, from its own
+    log) ends where the controller's own angles do, though the controller started integrating
+    inside the hand's guard time, before the hand obeyed it; a hand that never got a command
+    reports zeros."""
+    peer.run(1.0)
+    assert peer.controller_log("reason")[0][0] == Reason.OK
+    assert peer.hand_log("driver_counts")[2, -1] > 0  # commands sent within the guard time
+    hand = fake_hand_log(peer.hand, peer.hand_sim.get_context(), peer.scenario, 1.0)
+    controller = peer.controller_log("rolling_angles")
+    difference = np.degrees(np.abs(hand.signals["rolling_angles"][:, -1] - controller[:, -1]))
+    print("final rolling angles, hand's reconstruction - controller's [deg]:", difference)
+    assert np.max(np.abs(np.degrees(controller[:, -1]))) > 1.0
+    assert np.max(difference) < 0.05
+    alone = LockstepPeer(config=CONFIG)
+    alone.to_hand = lambda channel, data: []
+    alone.run(0.1)
+    log = fake_hand_log(alone.hand, alone.hand_sim.get_context(), alone.scenario, 0.1)
+    np.testing.assert_array_equal(log.signals["rolling_angles"], 0.0)

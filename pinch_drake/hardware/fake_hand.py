@@ -145,9 +145,9 @@ def observed_rolling_angles(scenario: Scenario, t: np.ndarray, finger_state: np.
     received = (present > 0) & (valid > 0)
     computed_at = status_seq[received] * scenario.controller.control_period
     order = np.argsort(computed_at, kind="stable")
-    newest = np.searchsorted(computed_at[order], t, side="right") - 1
-    integrating = np.where(newest >= 0, np.isin(mode[received][order][newest],
-                                                (MODE_TORQUE, MODE_HOLD)), False).astype(float)
+    newest = np.searchsorted(computed_at[order], t, side="right") - 1  # -1: none yet
+    commanded = np.isin(mode[received][order], (MODE_TORQUE, MODE_HOLD))
+    integrating = np.append(commanded, False)[newest].astype(float)
     rolling = controller.GetOutputPort("rolling_angles")
     angles = np.empty((4, t.size))
     for k in range(t.size):
