@@ -13,7 +13,7 @@ and the profiles.
 
     python benchmarks/bench_hardware_loop.py [--duration 60] [--real-time-rate 1]
         [--scenario sim_cube] [--controller SCENARIO] [--fifo-priority N]
-        [--hand-fifo-priority N] [--cpus 1,0]
+        [--hand-fifo-priority N] [--cpus 1,0] [--start-lead S]
         [--profile] [--json FILE]
 """
 
@@ -92,6 +92,9 @@ def main() -> int:
     parser.add_argument("--hand-fifo-priority", type=int, metavar="N",
                         help="the hand's SCHED_FIFO priority; 0: the hand stays SCHED_OTHER")
     parser.add_argument("--cpus", default="1,0", help="hand,controller CPUs with --fifo-priority")
+    parser.add_argument("--start-lead", type=float, default=START_LEAD_S, metavar="S",
+                        help="wall seconds the fake hand runs before the controller starts (0: "
+                             "the controller starts inside the hand's command guard time)")
     parser.add_argument("--profile", action="store_true", help="sample both with py-spy")
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args()
@@ -109,12 +112,12 @@ def main() -> int:
         print("bench_hardware_loop: needs root to create a network namespace", file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory() as out:
-        lead = START_LEAD_S * args.real_time_rate  # in hand seconds
+        lead = args.start_lead * args.real_time_rate  # in hand seconds
         wrap = ((lambda who: f"{spy} record --native --rate 250 --format raw "
                              f"--output {who}.raw -- ") if args.profile else (lambda who: ""))
         script = deploy_commands(args.scenario, args.controller or args.scenario,
                                  args.duration + lead + 2.0, args.duration, args.real_time_rate,
-                                 START_LEAD_S, *options, wrap=wrap)
+                                 args.start_lead, *options, wrap=wrap)
         run_in_namespace(script, Path(out))
         hand = json.loads(Path(out, "fake_hand.json").read_text())
         controller = json.loads(Path(out, "hardware.json").read_text())
@@ -132,13 +135,16 @@ def main() -> int:
           f"({controller['ticks_in_safe_mode']} ticks in safe mode)")
     print(f"grasp (fake hand's plant): {'converged' if hand['converged'] else 'NOT converged'}, "
           f"force error {100 * hand['force_error_rel']:.2f} %, parallel angle "
-          f"{hand['parallel_angle_deg']:.3f} deg, failed {hand['failed_criteria']}")
+          f"{hand['parallel_angle_deg']:.3f} deg, beta psi / phi "
+          f"{hand['beta_residual_deg']['psi']:.4f} / {hand['beta_residual_deg']['phi']:.4f} deg, "
+          f"failed {hand['failed_criteria']}")
     for who, shares in (profiles or {}).items():
         print(f"{who}: share of its tick samples (py-spy, inclusive)")
         for name, share in shares.items():
             print(f"  {share:5.1f} %  {name[:110]}")
     if args.json:
         write_json(args.json, {"duration_s": args.duration, "real_time_rate": args.real_time_rate,
+                               "start_lead_s": args.start_lead,
                                "options": {"fake_hand": options[0], "hardware": options[1]},
                                "load_average": {"before": load_before, "after": load_after},
                                "targets": {"p99_jitter_ms": TARGET_P99_JITTER_MS,
