@@ -63,11 +63,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput, MatrixGain
 
-from pinch_drake.diagram import LOGGED, build_closed_loop
-from pinch_drake.hand import NUM_JOINTS
+from pinch_drake.diagram import build_closed_loop, make_station
+from pinch_drake.rig import resolve
 from pinch_drake.scenario import load_scenario
-from pinch_drake.simulation import advance, set_initial_conditions
-from pinch_drake.station import make_station
+from pinch_drake.simulation import advance
 
 SCENARIO = "sim_cube"
 RATIO_TARGET = 0.8
@@ -119,41 +118,51 @@ def _run(diagram, init, duration: float, logged) -> dict:
             "logs": _logs(diagram, context, logged)}
 
 
+def _logger_names(diagram) -> list[str]:
+    return [s.get_name().removeprefix("log.") for s in diagram.GetSystems()
+            if s.get_name().startswith("log.")]
+
+
 def run_closed_loop(scenario, duration: float) -> dict:
     start = time.perf_counter()
-    diagram = build_closed_loop(scenario, log_period=LOG_PERIOD)
+    loop = build_closed_loop(resolve(scenario), log_period=LOG_PERIOD)
+    diagram = loop.diagram
     build = time.perf_counter() - start
     plant, controller = _plant(diagram), diagram.GetSubsystemByName("controller")
     station = diagram.GetSubsystemByName("station")
+    n = loop.rig.hand.num_joints
     grab = {}
 
     def init(context):
-        set_initial_conditions(diagram, context, scenario)
+        loop.set_initial_conditions(context)
         grab["x0"] = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context)).copy()
         grab["q0"] = station.GetOutputPort("fingers.state_measured").Eval(
-            station.GetMyContextFromRoot(context))[:NUM_JOINTS].copy()
+            station.GetMyContextFromRoot(context))[:n].copy()
         grab["u0"] = controller.GetOutputPort("joint_torques").Eval(
             controller.GetMyContextFromRoot(context)).copy()
 
-    run = _run(diagram, init, duration, list(LOGGED))
-    run.update(grab, diagram=diagram, controller=controller, build_s=build)
+    run = _run(diagram, init, duration, _logger_names(diagram))
+    run.update(grab, diagram=diagram, controller=controller, build_s=build,
+               logged=_logger_names(diagram))
     return run
 
 
 def build_plant_only(scenario, baseline: str, u0: np.ndarray, q0: np.ndarray, K_v: np.ndarray):
     """The station driven by C++ systems only (see the module docstring); (diagram, logged)."""
     builder = DiagramBuilder()
-    station = builder.AddSystem(make_station(scenario, "sim"))
+    sim = make_station(resolve(scenario), "sim")
+    station = builder.AddSystem(sim.diagram)
+    n = u0.size
     torque_in = station.GetInputPort("fingers.torque_commanded")
     if baseline == "constant":
         source = builder.AddNamedSystem("constant_torques", ConstantVectorSource(u0))
         torques = source.get_output_port()
     elif baseline == "hold":
         # u = u0 + Kp q0 - [Kp I, K_v] [q; v]: stateless, so the diagram stays purely discrete.
-        gain = np.hstack([-HOLD_KP * np.eye(NUM_JOINTS), -np.diag(K_v)])
+        gain = np.hstack([-HOLD_KP * np.eye(n), -np.diag(K_v)])
         feedback = builder.AddNamedSystem("hold_gain", MatrixGain(gain))
         offset = builder.AddNamedSystem("hold_offset", ConstantVectorSource(u0 + HOLD_KP * q0))
-        adder = builder.AddNamedSystem("hold_sum", Adder(2, NUM_JOINTS))
+        adder = builder.AddNamedSystem("hold_sum", Adder(2, n))
         builder.Connect(station.GetOutputPort("fingers.state_measured"), feedback.get_input_port())
         builder.Connect(feedback.get_output_port(), adder.get_input_port(0))
         builder.Connect(offset.get_output_port(), adder.get_input_port(1))
@@ -161,16 +170,13 @@ def build_plant_only(scenario, baseline: str, u0: np.ndarray, q0: np.ndarray, K_
     else:
         raise ValueError(f"unknown baseline '{baseline}' (choose from {', '.join(BASELINES)})")
     builder.Connect(torques, torque_in)
-    logged = []
-    for name, (system, port) in LOGGED.items():
-        if system == "station":
-            out = station.GetOutputPort(port)
-        elif name == "joint_torques":
-            out = torques
-        else:
-            continue  # rolling_angles: controller state, nothing to log without a controller
+    # The station's signals and the torques; rolling_angles is controller state, nothing to log
+    # without a controller.
+    logged = {name: sim.port(port) for name, port in sim.logged.items()}
+    logged["joint_torques"] = torques
+    for name, out in logged.items():
         LogVectorOutput(out, builder, LOG_PERIOD).set_name(f"log.{name}")
-        logged.append(name)
+    logged = list(logged)
     diagram = builder.Build()
     diagram.set_name(f"plant_only_{baseline}")
     return diagram, logged
@@ -241,10 +247,10 @@ def time_controller_steps(controller, logs: dict, samples: int, warmup: int = 10
 
 def profile_closed_loop(scenario, duration: float, top: int = 25) -> str:
     """cProfile of the closed loop (built and initialized outside the profile); the report text."""
-    diagram = build_closed_loop(scenario, log_period=LOG_PERIOD)
-    simulator = Simulator(diagram)
+    loop = build_closed_loop(resolve(scenario), log_period=LOG_PERIOD)
+    simulator = Simulator(loop.diagram)
     context = simulator.get_mutable_context()
-    set_initial_conditions(diagram, context, scenario)
+    loop.set_initial_conditions(context)
     profiler = cProfile.Profile()
     profiler.enable()
     wall, _ = _advance(simulator, duration)
@@ -350,7 +356,7 @@ def main(argv=None) -> int:
                         "build_s": closed["build_s"],
                         "us_per_plant_step": 1e6 * closed["wall_s"] / n_steps,
                         "all_wall_s": [x["wall_s"] for x in closed_runs],
-                        "contact": _contact_summary(closed["logs"]), "loggers": list(LOGGED)},
+                        "contact": _contact_summary(closed["logs"]), "loggers": closed["logged"]},
         "u0": closed["u0"].tolist(),
         "controller_step_detail_us": {k: steps[k] for k in
                                       ("step", "joint_torques", "discrete_update", "step_cpu")},

@@ -29,8 +29,6 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-HAND_Y = np.array([0.0, 1.0, 0.0])
-FINGER_Y = (HAND_Y, -HAND_Y)  # each finger's base y axis in the hand frame (see hand.FINGER_MOUNTS)
 
 
 _TANGENT_ERRORS = ("contact normal {} is zero or not finite: no contact frame",

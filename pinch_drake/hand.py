@@ -91,10 +91,38 @@ class Hand:
         return np.array(q)
 
     @functools.cached_property
+    def kinematics(self) -> "FingerKinematics":
+        """The pinching fingers' plant and tip frames, built once per hand and shared read-only
+        (each user makes its own Context)."""
+        plant, instances = make_finger_plant(self)
+        return FingerKinematics(plant, tuple(instances), tip_frames(plant, instances))
+
+    @property
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) [rad] of [q1; q2], from the model."""
-        plant, _ = make_finger_plant(self)
+        plant = self.kinematics.plant
         return plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+
+
+@dc.dataclass(frozen=True)
+class FingerKinematics:
+    """A finalized plant of the two pinching fingers alone (q and v in port order), its model
+    instances and the frames at the hemisphere centres, finger 1 first."""
+
+    plant: MultibodyPlant
+    instances: tuple
+    tip_frames: tuple
+
+    def tip_positions(self, finger_state: np.ndarray) -> np.ndarray:
+        """Tip-centre positions (6 x T, [p_t1; p_t2], hand frame) from [q1; q2; ...] (columns)."""
+        context = self.plant.CreateDefaultContext()
+        n = self.plant.num_positions()
+        out = np.empty((6, finger_state.shape[1]))
+        for k in range(finger_state.shape[1]):
+            self.plant.SetPositions(context, finger_state[:n, k])
+            for i, frame in enumerate(self.tip_frames):
+                out[3 * i:3 * i + 3, k] = frame.CalcPoseInWorld(context).translation()
+        return out
 
 
 SMG_PALM_RADIUS = 0.045  # m, an estimate: finger base axes from the palm centre
@@ -124,21 +152,12 @@ SMG_HAND = Hand(
 
 HANDS = {hand.name: hand for hand in (SIM_HAND, SMG_HAND)}
 
-# The default hand's figures, for code and tests written for it.
-JOINTS_PER_FINGER = SIM_HAND.joints_per_finger
-NUM_JOINTS = SIM_HAND.num_joints
-TIP_RADIUS = SIM_HAND.tip_radius
-FINGER_NAMES = SIM_HAND.pinching
-FINGER_MOUNTS = SIM_HAND.mounts
-NOMINAL_FINGER_Q = SIM_HAND.nominal_q[:JOINTS_PER_FINGER]
-
-
 class HandError(ValueError):
     """A hand name or finger choice that does not exist; the message names the field."""
 
 
 @functools.lru_cache(maxsize=None)
-def make_hand(name: str = "sim_finger", pinching: tuple[str, ...] | None = None) -> Hand:
+def make_hand(name: str, pinching: tuple[str, ...] | None = None) -> Hand:
     """The bundled hand ``name`` with fingers 1 and 2 = ``pinching`` (default: the hand's)."""
     if name not in HANDS:
         raise HandError(f"hand: unknown hand '{name}' (choose from {', '.join(HANDS)})")
@@ -157,7 +176,7 @@ def scenario_hand(scenario) -> Hand:
     return make_hand(scenario.hand, None if fingers is None else tuple(fingers))
 
 
-def add_fingers(plant: MultibodyPlant, hand: Hand = SIM_HAND, spare: bool = True) -> list:
+def add_fingers(plant: MultibodyPlant, hand: Hand, spare: bool = True) -> list:
     """Adds and welds the hand's fingers; returns the pinching fingers' instances, finger 1 first.
 
     With ``spare``, the other fingers are added too, each joint replaced by a weld at
@@ -200,7 +219,7 @@ def tip_frames(plant: MultibodyPlant, instances) -> tuple:
     return tuple(plant.GetFrameByName("tip_center", inst) for inst in instances)
 
 
-def make_finger_plant(hand: Hand = SIM_HAND) -> tuple[MultibodyPlant, list]:
+def make_finger_plant(hand: Hand) -> tuple[MultibodyPlant, list]:
     """A finalized plant of the two pinching fingers for kinematics, q and v in port order."""
     plant = MultibodyPlant(time_step=0.0)
     instances = add_fingers(plant, hand, spare=False)
@@ -212,21 +231,9 @@ def make_finger_plant(hand: Hand = SIM_HAND) -> tuple[MultibodyPlant, list]:
 
 def finger_state_selector(plant: MultibodyPlant, instances) -> np.ndarray:
     """The matrix S with [q1; q2; v1; v2] = S x for the full plant state x."""
-    joints = finger_joints(plant, instances)
-    n, nq, nv = len(joints), plant.num_positions(), plant.num_velocities()
-    S = np.zeros((2 * n, nq + nv))
-    for k, joint in enumerate(joints):
-        S[k, joint.position_start()] = 1.0
-        S[n + k, nq + joint.velocity_start()] = 1.0
-    return S
+    return plant.MakeStateSelectorMatrix([j.index() for j in finger_joints(plant, instances)])
 
 
 def finger_actuation_selector(plant: MultibodyPlant, instances) -> np.ndarray:
     """The matrix B with u_plant = B [u1; u2] (the plant's actuator order may differ)."""
-    joints = finger_joints(plant, instances)
-    B = np.zeros((plant.num_actuated_dofs(), len(joints)))
-    for k, joint in enumerate(joints):
-        (actuator_index,) = [i for i in plant.GetJointActuatorIndices()
-                             if plant.get_joint_actuator(i).joint().index() == joint.index()]
-        B[plant.get_joint_actuator(actuator_index).input_start(), k] = 1.0
-    return B
+    return plant.MakeActuatorSelectorMatrix([j.index() for j in finger_joints(plant, instances)])

@@ -5,29 +5,29 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import least_squares
 
-from pinch_drake.hand import SIM_HAND, Hand, scenario_hand
+from pinch_drake.hand import Hand
 from pinch_drake.scenario import Scenario, ScenarioError
 
 IK_TOLERANCE = 1e-5  # m
 MAX_TARGET_MOVE = 0.01  # m: how far a tip target may be from where it touches the object
 
 
-def tip_targets_in_contact(scenario: Scenario, query_object, object_geometry) -> list[np.ndarray]:
+def tip_targets_in_contact(scenario: Scenario, query_object, object_geometry,
+                           tip_radius: float) -> list[np.ndarray]:
     """Moves each ``initial.tip`` target along the object's closest-point normal so that the tip
-    sphere penetrates the object by ``initial.penetration``."""
+    sphere (of ``tip_radius``) penetrates the object by ``initial.penetration``."""
     targets = []
     for i, target in enumerate((scenario.initial.tip1, scenario.initial.tip2)):
         (closest,) = [d for d in query_object.ComputeSignedDistanceToPoint(np.asarray(target))
                       if d.id_G == object_geometry]
         p_WN = query_object.GetPoseInWorld(object_geometry) @ closest.p_GN
         targets.append(touching_target(i, target, p_WN, closest.grad_W,
-                                       scenario.initial.penetration,
-                                       scenario_hand(scenario).tip_radius))
+                                       scenario.initial.penetration, tip_radius))
     return targets
 
 
 def touching_target(i: int, target, surface_point, outward_normal, depth: float,
-                    tip_radius: float = SIM_HAND.tip_radius) -> np.ndarray:
+                    tip_radius: float) -> np.ndarray:
     """The tip centre touching the object at surface_point with the given penetration.
 
     Raises ScenarioError naming ``initial.tip<i+1>`` if that is far from the user's target."""
@@ -41,7 +41,7 @@ def touching_target(i: int, target, surface_point, outward_normal, depth: float,
     return touching
 
 
-def solve_finger_ik(finger_plant, tip_frames, targets, hand: Hand = SIM_HAND) -> np.ndarray:
+def solve_finger_ik(finger_plant, tip_frames, targets, hand: Hand) -> np.ndarray:
     """Joint angles q = [q1; q2] that put the tip centres at the targets (hand frame).
 
     Each finger's joints (4 for sim_finger, 3 for smg) reach a 3-D target; any redundant direction

@@ -39,3 +39,41 @@ def write_json(path: str, data: dict) -> None:
             json.dump(data, f, indent=2)
             f.write("\n")
     write_atomically(path, write)
+
+
+def cpu_name() -> str:
+    """The machine's CPU model and core count, for the records of timed runs."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return f"{line.split(':', 1)[1].strip()} ({os.cpu_count()} cores)"
+    except OSError:
+        pass
+    return f"{os.cpu_count()} cores"
+
+
+def check_output_path(path: str | None, option: str, suffixes: tuple[str, ...] = ()) -> None:
+    """Before any work: UserError naming ``option`` unless ``path`` (None: not asked for) can be
+    written: not a folder, in an existing folder we may write to, with one of ``suffixes`` when
+    given."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir():
+        raise UserError(f"{option} {path}: is a folder; give a file name")
+    if suffixes and target.suffix.lower() not in suffixes:
+        raise UserError(f"{option} {path}: unknown file type '{target.suffix}' (use one of "
+                        f"{', '.join(suffixes)})")
+    folder = target.parent
+    if not folder.is_dir():
+        raise UserError(f"{option} {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK) or (target.exists()
+                                                    and not os.access(target, os.W_OK)):
+        raise UserError(f"{option} {path}: cannot write there (permission denied)")
+
+
+def plot_suffixes() -> tuple[str, ...]:
+    """The file types matplotlib can write (``--plot`` files)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    return tuple(f".{s}" for s in FigureCanvasAgg.get_supported_filetypes())

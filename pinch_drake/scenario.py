@@ -11,20 +11,19 @@ import typing
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
+from pydrake.common.yaml import yaml_dump, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
-from pinch_drake.hand import HandError, scenario_hand
+from pinch_drake.hand import Hand, HandError, scenario_hand
 from pinch_drake.tactile.config import TactileConfig
+from pinch_drake.validation import (ScenarioError, all_finite, finite_nonnegative,  # noqa: F401
+                                    finite_positive, parse_yaml, parse_yaml_value, read_yaml_file,
+                                    require)
 from pinch_drake.resources import ResourceError, diagram_path, model_path
 
 OBJECT_SHAPES = ("cube", "trapezoid", "sphere", "ellipsoid", "cylinder")
 CONTACT_FRAME_SOURCES = ("truth", "tactile")
 STATION_CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar")
-
-
-class ScenarioError(ValueError):
-    """A scenario that cannot be run; the message names the file and the field."""
 
 
 @dc.dataclass
@@ -48,6 +47,24 @@ class ObjectConfig:
     point_stiffness: typing.Optional[float] = None
     hydroelastic_modulus: typing.Optional[float] = None
     dissipation: typing.Optional[float] = None
+
+    def validate(self) -> None:
+        shape = self.shape
+        require(shape in OBJECT_SHAPES or (shape.endswith(".sdf") and Path(shape).is_file()),
+                "object.shape", f"unknown shape '{shape}' (choose from {', '.join(OBJECT_SHAPES)}, "
+                                f"or give the path of an existing .sdf file)")
+        for name in ("position", "rpy_deg"):
+            values = getattr(self, name)
+            require(len(values) == 3, f"object.{name}", f"needs 3 numbers, got {values}")
+            require(all_finite(values), f"object.{name}", f"non-finite value in {values}")
+        require(self.mass is None or finite_positive(self.mass), "object.mass",
+                f"must be > 0 kg, got {self.mass}")
+        for name in ("point_stiffness", "hydroelastic_modulus"):
+            value = getattr(self, name)
+            require(value is None or finite_positive(value), f"object.{name}",
+                    f"must be > 0, got {value}")
+        require(self.dissipation is None or finite_nonnegative(self.dissipation),
+                "object.dissipation", f"damping must be >= 0, got {self.dissipation}")
 
 
 @dc.dataclass
@@ -73,6 +90,28 @@ class ControllerConfig:
     frame_noise_deg: typing.List[float] = dc.field(default_factory=lambda: [0.0] * 4)
     frame_noise_period: float = 0.1
 
+    def validate(self, hand: Hand) -> None:
+        n = hand.joints_per_finger
+        require(finite_positive(self.f_d), "controller.f_d",
+                f"must be a positive force in N, got {self.f_d}")
+        require(len(self.K_v) == n, "controller.K_v",
+                f"needs {n} per-joint gains for hand {hand.name}, got {len(self.K_v)}")
+        require(all(finite_nonnegative(k) for k in self.K_v), "controller.K_v",
+                f"damping gains must be >= 0, got {self.K_v}")
+        require(finite_positive(self.r), "controller.r", f"must be a positive radius in m, got "
+                                                          f"{self.r}")
+        require(finite_nonnegative(self.control_period), "controller.control_period",
+                f"must be >= 0 s (0: continuous time), got {self.control_period}")
+        require(len(self.frame_error_deg) == 2 and all(abs(e) < 90 for e in self.frame_error_deg),
+                "controller.frame_error_deg",
+                f"needs 2 angles within +-90 deg, got {self.frame_error_deg}")
+        require(len(self.frame_noise_deg) == 4
+                and all(finite_nonnegative(e) and e < 90 for e in self.frame_noise_deg),
+                "controller.frame_noise_deg",
+                f"needs 4 standard deviations in [0, 90) deg, got {self.frame_noise_deg}")
+        require(finite_positive(self.frame_noise_period), "controller.frame_noise_period",
+                f"must be > 0 s, got {self.frame_noise_period}")
+
 
 @dc.dataclass
 class ContactConfig:
@@ -95,6 +134,17 @@ class ContactConfig:
     resolution_hint: float = 0.002
     spin_friction: float = 2e-4
 
+    def validate(self) -> None:
+        require(finite_positive(self.point_stiffness), "contact.point_stiffness",
+                f"must be > 0 N/m, got {self.point_stiffness}")
+        require(finite_positive(self.tip_modulus), "contact.tip_modulus",
+                f"must be > 0 Pa, got {self.tip_modulus}")
+        for name in ("dissipation", "relaxation_time", "friction", "spin_friction"):
+            require(finite_nonnegative(getattr(self, name)), f"contact.{name}",
+                    f"must be >= 0, got {getattr(self, name)}")
+        require(finite_positive(self.resolution_hint), "contact.resolution_hint",
+                f"must be > 0 m, got {self.resolution_hint}")
+
 
 @dc.dataclass
 class InitialConfig:
@@ -114,6 +164,20 @@ class InitialConfig:
     tip_jitter: float = 0.0
     object_jitter_deg: float = 0.0
 
+    def validate(self, hand: Hand) -> None:
+        for name in ("tip1", "tip2"):
+            values = getattr(self, name)
+            require(len(values) == 3, f"initial.{name}", f"needs 3 numbers, got {values}")
+            require(all_finite(values), f"initial.{name}", f"non-finite value in {values}")
+        require(self.q is None or (len(self.q) == hand.num_joints and all_finite(self.q)),
+                "initial.q", f"needs {hand.num_joints} finite joint angles for hand {hand.name} "
+                             f"(finger 1 first), got {self.q}")
+        require(finite_nonnegative(self.penetration), "initial.penetration",
+                f"must be >= 0 m, got {self.penetration}")
+        for name in ("tip_jitter", "object_jitter_deg"):
+            require(finite_nonnegative(getattr(self, name)), f"initial.{name}",
+                    f"must be >= 0, got {getattr(self, name)}")
+
 
 @dc.dataclass
 class ConvergenceCriteria:
@@ -125,6 +189,12 @@ class ConvergenceCriteria:
     object_linear_speed: float = 1e-3
     object_angular_speed: float = 1e-2
     beta_residual_deg: float = 0.5
+
+    def validate(self) -> None:
+        for field in dc.fields(self):
+            value = getattr(self, field.name)
+            require(finite_positive(value), f"convergence.{field.name}",
+                    f"must be a finite threshold > 0, got {value}")
 
 
 @dc.dataclass
@@ -149,6 +219,17 @@ class PhasesConfig:
     position_kp: float = 2.0
     position_kd: float = 0.05
 
+    def validate(self, hand: Hand) -> None:
+        require(len(self.closing_q) == hand.num_joints and all_finite(self.closing_q),
+                "phases.closing_q", f"needs {hand.num_joints} finite joint angles for hand "
+                                    f"{hand.name} (finger 1 first), got {self.closing_q}")
+        for name in ("contact_debounce", "contact_loss_timeout", "position_kd"):
+            require(finite_nonnegative(getattr(self, name)), f"phases.{name}",
+                    f"must be >= 0, got {getattr(self, name)}")
+        for name in ("closing_timeout", "closing_speed", "position_kp"):
+            require(finite_positive(getattr(self, name)), f"phases.{name}",
+                    f"must be > 0, got {getattr(self, name)}")
+
 
 @dc.dataclass
 class PulseConfig:
@@ -164,6 +245,19 @@ class PulseConfig:
     finger: int = 2
     body: str = ""
 
+    def validate(self, field: str, earliest: float) -> None:
+        """``field``: this pulse's name in the scenario; ``earliest``: the previous one's end."""
+        require(math.isfinite(self.start) and self.start >= earliest, f"{field}.start",
+                f"must be >= {earliest:g} s (pulses in time order, after the previous one's end), "
+                f"got {self.start}")
+        require(finite_positive(self.duration), f"{field}.duration",
+                f"must be > 0 s, got {self.duration}")
+        require(finite_nonnegative(self.magnitude), f"{field}.magnitude",
+                f"must be >= 0 N, got {self.magnitude}")
+        require(len(self.direction) == 3 and all_finite(self.direction) and any(self.direction),
+                f"{field}.direction", f"needs 3 finite numbers, not all zero, got {self.direction}")
+        require(self.finger in (1, 2), f"{field}.finger", f"must be 1 or 2, got {self.finger}")
+
 
 @dc.dataclass
 class PerturbationConfig:
@@ -173,6 +267,14 @@ class PerturbationConfig:
 
     pulses: typing.List[PulseConfig] = dc.field(default_factory=list)
     recovery_timeout: float = 5.0
+
+    def validate(self) -> None:
+        require(finite_positive(self.recovery_timeout), "perturbation.recovery_timeout",
+                f"must be > 0 s, got {self.recovery_timeout}")
+        end = 0.0
+        for k, pulse in enumerate(self.pulses):
+            pulse.validate(f"perturbation.pulses[{k}]", end)
+            end = pulse.start + pulse.duration
 
 
 @dc.dataclass
@@ -213,9 +315,49 @@ class Scenario:
     # External force pulses on the fingers (PerturbationConfig; sim station only); None: none.
     perturbation: typing.Optional[PerturbationConfig] = None
 
+    def validate(self) -> None:
+        """Raises ScenarioError ``<field>: <what is valid>`` for the first field that cannot be
+        simulated, and for combinations the code does not support."""
+        try:
+            hand = scenario_hand(self)
+        except HandError as e:
+            raise ScenarioError(str(e)) from None
+        self.object.validate()
+        self.controller.validate(hand)
+        _validate_plant(self.plant)
+        self.contact.validate()
+        self.initial.validate(hand)
+        self.convergence.validate()
+        require(finite_positive(self.duration), "duration", f"must be > 0 s, got {self.duration}")
+        require(self.contact_frames in CONTACT_FRAME_SOURCES, "contact_frames",
+                f"'{self.contact_frames}' (choose from {', '.join(CONTACT_FRAME_SOURCES)})")
+        self.tactile.validate()
+        if self.phases is not None:
+            self.phases.validate(hand)
+            require(self.initial.q is not None, "initial.q",
+                    "a scenario with phases starts open at initial.q")
+            require(self.controller.control_period > 0, "controller.control_period",
+                    "phases need a discrete controller (> 0 s) whose rolling angles can be reset")
+        if self.perturbation is not None:
+            self.perturbation.validate()
 
-def load_scenario(path_or_name) -> Scenario:
-    """Loads and validates a scenario from a file path or a bundled name such as ``sim_cube``."""
+
+def _validate_plant(p: MultibodyPlantConfig) -> None:
+    """Drake's MultibodyPlantConfig, as the stations use it."""
+    require(finite_positive(p.time_step), "plant.time_step",
+            f"must be > 0 s (a discrete plant), got {p.time_step}")
+    require(p.discrete_contact_approximation in STATION_CONTACT_APPROXIMATIONS,
+            "plant.discrete_contact_approximation",
+            f"'{p.discrete_contact_approximation}' (choose from "
+            f"{', '.join(STATION_CONTACT_APPROXIMATIONS)})")
+    require(finite_positive(p.stiction_tolerance), "plant.stiction_tolerance",
+            f"must be > 0 m/s, got {p.stiction_tolerance}")
+
+
+def load_scenario(path_or_name, overrides=()) -> Scenario:
+    """Loads and validates a scenario from a file path or a bundled name such as ``sim_cube``,
+    then applies ``overrides``: ``KEY=VALUE`` strings (``apply_overrides``, the command line's
+    ``--set``)."""
     path = Path(path_or_name)
     if not path.exists():
         try:
@@ -225,21 +367,78 @@ def load_scenario(path_or_name) -> Scenario:
     scenario = load_typed(Scenario, path, defaults=Scenario())
     if scenario.object.shape.endswith(".sdf"):
         scenario.object.shape = str((path.parent / scenario.object.shape).resolve())
-    validate(scenario, where=str(path))
+    scenario = apply_overrides(scenario, overrides)
+    where = " ".join([str(path), *(f"--set {item}" for item in overrides)])
+    validate(scenario, where=where)
     return scenario
 
 
-def load_typed(schema, path: Path, defaults=None):
-    """``yaml_load_typed`` of the file, its errors as one-line ScenarioErrors naming the file and,
-    for a value of the wrong type or shape, the dotted name of the field."""
+def apply_overrides(scenario: Scenario, overrides) -> Scenario:
+    """The scenario with each ``KEY=VALUE`` of ``overrides`` applied in order: KEY a dotted field
+    name (``controller.f_d``), VALUE parsed as YAML (``6``, ``[0.1, 0.1, 0.1, 0.1]``,
+    ``tactile``), loaded with ``yaml_load_typed`` over the scenario so that a bad key or value is
+    the same one-line ScenarioError as in a file, naming ``--set KEY=VALUE``. Not validated: the
+    caller validates the result."""
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        where = f"--set {item}"
+        if not sep or not key or not all(part.isidentifier() for part in key.split(".")):
+            raise ScenarioError(f"{where}: needs KEY=VALUE with KEY a dotted field name such as "
+                                f"controller.f_d")
+        _check_field_path(Scenario, key.split("."), where)
+        value = parse_yaml_value(text, where)
+        for part in reversed(key.split(".")):
+            value = {part: value}
+        scenario = load_typed(Scenario, None, defaults=scenario, text=yaml_dump(value),
+                              where=where)
+        if key == "object.shape" and scenario.object.shape.endswith(".sdf"):
+            scenario.object.shape = str(Path(scenario.object.shape).resolve())
+    return scenario
+
+
+def _fields(schema) -> dict:
+    """Field name -> type of a dataclass or of a Drake config class (``__fields__``)."""
+    if dc.is_dataclass(schema):
+        return typing.get_type_hints(schema)
+    return {f.name: f.type for f in getattr(schema, "__fields__", ())}
+
+
+def _check_field_path(schema, parts: list[str], where: str, prefix: str = "") -> None:
+    """ScenarioError naming the first of the dotted ``parts`` that is not a field of ``schema``
+    (descending into nested configs, Optional ones included)."""
+    fields = _fields(schema)
+    name = parts[0]
+    if name not in fields:
+        owner = prefix.rstrip(".") or "the scenario"
+        raise ScenarioError(f"{where}: {owner} has no field '{name}' (fields: "
+                            f"{', '.join(fields)})")
+    inner = [t for t in (fields[name], *typing.get_args(fields[name])) if _fields(t)]
+    if len(parts) > 1:
+        if not inner:
+            raise ScenarioError(f"{where}: {prefix}{name} is a value, it has no field "
+                                f"'{parts[1]}'")
+        _check_field_path(inner[0], parts[1:], where, f"{prefix}{name}.")
+
+
+def load_typed(schema, path: Path | None, defaults=None, text: str | None = None,
+               where: str | None = None):
+    """``yaml_load_typed`` of the file ``path`` (or of ``text``), its errors as one-line
+    ScenarioErrors naming ``where`` (default: the file) and, for a value of the wrong type or
+    shape, the dotted name of the field. The YAML is read strictly first (read_yaml_file: not
+    well-formed, a key given twice, not a mapping: each one line)."""
+    where = where or str(path)
+    if text is None:
+        text, data = read_yaml_file(path)
+    else:
+        data = parse_yaml(text, where)
     try:
-        return yaml_load_typed(schema=schema, filename=str(path), defaults=defaults)
+        return yaml_load_typed(schema=schema, data=text, defaults=defaults)
     except RuntimeError as e:
-        raise ScenarioError(f"{path}: {_first_line(e)}") from None
+        raise ScenarioError(f"{where}: {_first_line(e)}") from None
     except (AssertionError, TypeError, ValueError) as e:  # Drake's YAML reader on a wrong shape
-        field = _bad_field(schema, yaml_load(filename=str(path), private=True))
-        raise ScenarioError(f"{path}: {field + ': ' if field else ''}a value has the wrong type "
-                            f"or shape ({e})") from None
+        field = _bad_field(schema, data)
+        raise ScenarioError(f"{where}: {field + ': ' if field else ''}a value has the wrong type "
+                            f"or shape ({_first_line(e)})") from None
 
 
 def _bad_field(schema, data, prefix: str = "") -> str | None:
@@ -263,124 +462,12 @@ def _bad_field(schema, data, prefix: str = "") -> str | None:
 
 
 def validate(scenario: Scenario, where: str = "scenario") -> None:
-    """Raises ScenarioError naming the first field whose value cannot be simulated."""
-
-    def check(ok: bool, field: str, message: str) -> None:
-        if not ok:
-            raise ScenarioError(f"{where}: {field}: {message}")
-
+    """Raises ScenarioError ``<where>: <field>: <what is valid>`` for the first field whose value
+    cannot be simulated (each config checks its own fields: ``<Config>.validate``)."""
     try:
-        hand = scenario_hand(scenario)
-    except HandError as e:
+        scenario.validate()
+    except ScenarioError as e:
         raise ScenarioError(f"{where}: {e}") from None
-    n = hand.joints_per_finger
-    c = scenario.controller
-    check(_finite_positive(c.f_d), "controller.f_d", f"must be a positive force in N, got {c.f_d}")
-    check(len(c.K_v) == n, "controller.K_v",
-          f"needs {n} per-joint gains for hand {hand.name}, got {len(c.K_v)}")
-    check(all(math.isfinite(k) and k >= 0 for k in c.K_v), "controller.K_v",
-          f"damping gains must be >= 0, got {c.K_v}")
-    check(_finite_positive(c.r), "controller.r", f"must be a positive radius in m, got {c.r}")
-    check(math.isfinite(c.control_period) and c.control_period >= 0, "controller.control_period",
-          f"must be >= 0 s (0: continuous time), got {c.control_period}")
-    check(len(c.frame_error_deg) == 2 and all(abs(e) < 90 for e in c.frame_error_deg),
-          "controller.frame_error_deg", f"needs 2 angles within +-90 deg, got {c.frame_error_deg}")
-    check(len(c.frame_noise_deg) == 4 and all(0 <= e < 90 for e in c.frame_noise_deg),
-          "controller.frame_noise_deg",
-          f"needs 4 standard deviations in [0, 90) deg, got {c.frame_noise_deg}")
-    check(_finite_positive(c.frame_noise_period), "controller.frame_noise_period",
-          f"must be > 0 s, got {c.frame_noise_period}")
-    shape = scenario.object.shape
-    check(shape in OBJECT_SHAPES or (shape.endswith(".sdf") and Path(shape).is_file()),
-          "object.shape", f"unknown shape '{shape}' (choose from {', '.join(OBJECT_SHAPES)}, or "
-                          f"give the path of an existing .sdf file)")
-    for field, values in (("object.position", scenario.object.position),
-                          ("object.rpy_deg", scenario.object.rpy_deg),
-                          ("initial.tip1", scenario.initial.tip1),
-                          ("initial.tip2", scenario.initial.tip2),
-                          ("initial.q", scenario.initial.q or [])):
-        check(all(math.isfinite(x) for x in values), field, f"non-finite value in {values}")
-    check(len(scenario.object.position) == 3, "object.position", "needs 3 numbers")
-    check(len(scenario.object.rpy_deg) == 3, "object.rpy_deg", "needs 3 numbers")
-    p = scenario.plant
-    check(_finite_positive(p.time_step), "plant.time_step", "must be > 0 (a discrete plant)")
-    check(p.discrete_contact_approximation in STATION_CONTACT_APPROXIMATIONS,
-          "plant.discrete_contact_approximation",
-          f"'{p.discrete_contact_approximation}' (choose from "
-          f"{', '.join(STATION_CONTACT_APPROXIMATIONS)})")
-    k = scenario.contact
-    check(_finite_positive(k.point_stiffness), "contact.point_stiffness", "must be > 0 N/m")
-    check(_finite_positive(k.tip_modulus), "contact.tip_modulus", "must be > 0 Pa")
-    check(math.isfinite(k.dissipation) and k.dissipation >= 0, "contact.dissipation",
-          f"damping must be >= 0, got {k.dissipation}")
-    check(math.isfinite(k.relaxation_time) and k.relaxation_time >= 0, "contact.relaxation_time",
-          f"must be >= 0, got {k.relaxation_time}")
-    check(math.isfinite(k.friction) and k.friction >= 0, "contact.friction", "must be >= 0")
-    check(_finite_positive(k.resolution_hint), "contact.resolution_hint", "must be > 0 m")
-    check(math.isfinite(k.spin_friction) and k.spin_friction >= 0, "contact.spin_friction",
-          f"damping must be >= 0, got {k.spin_friction}")
-    i = scenario.initial
-    check(len(i.tip1) == 3 and len(i.tip2) == 3, "initial.tip1/tip2", "need 3 numbers each")
-    check(i.q is None or len(i.q) == hand.num_joints, "initial.q",
-          f"needs {hand.num_joints} joint angles for hand {hand.name} (finger 1 first)")
-    check(math.isfinite(i.penetration) and i.penetration >= 0, "initial.penetration",
-          f"must be >= 0 m, got {i.penetration}")
-    check(i.tip_jitter >= 0 and i.object_jitter_deg >= 0, "initial.tip_jitter/object_jitter_deg",
-          "must be >= 0")
-    check(_finite_positive(scenario.duration), "duration", "must be > 0 s")
-    check(scenario.contact_frames in CONTACT_FRAME_SOURCES, "contact_frames",
-          f"'{scenario.contact_frames}' (choose from {', '.join(CONTACT_FRAME_SOURCES)})")
-    t = scenario.tactile
-    check(_finite_positive(t.camera_period) and _finite_positive(t.estimator_period),
-          "tactile.camera_period/estimator_period", "must be > 0 s")
-    check(len(t.weights) in (0, 2), "tactile.weights",
-          f"needs two files (finger 1, finger 2) or none, got {t.weights}")
-    g = scenario.phases
-    if g is not None:
-        check(len(g.closing_q) == hand.num_joints and all(math.isfinite(x) for x in g.closing_q),
-              "phases.closing_q", f"needs {hand.num_joints} finite joint angles for hand "
-                                  f"{hand.name} (finger 1 first), got {g.closing_q}")
-        check(i.q is not None, "initial.q", "a scenario with phases starts open at initial.q")
-        check(c.control_period > 0, "controller.control_period",
-              "phases need a discrete controller (> 0 s) whose rolling angles can be reset")
-        for field in ("contact_debounce", "contact_loss_timeout"):
-            value = getattr(g, field)
-            check(math.isfinite(value) and value >= 0, f"phases.{field}", f"must be >= 0 s, got {value}")
-        for field in ("closing_timeout", "closing_speed", "position_kp"):
-            check(_finite_positive(getattr(g, field)), f"phases.{field}",
-                  f"must be > 0, got {getattr(g, field)}")
-        check(math.isfinite(g.position_kd) and g.position_kd >= 0, "phases.position_kd",
-              f"must be >= 0, got {g.position_kd}")
-    o = scenario.object
-    check(o.mass is None or _finite_positive(o.mass), "object.mass", f"must be > 0 kg, got {o.mass}")
-    for field in ("point_stiffness", "hydroelastic_modulus"):
-        value = getattr(o, field)
-        check(value is None or _finite_positive(value), f"object.{field}",
-              f"must be > 0, got {value}")
-    check(o.dissipation is None or (math.isfinite(o.dissipation) and o.dissipation >= 0),
-          "object.dissipation", f"damping must be >= 0, got {o.dissipation}")
-    if scenario.perturbation is not None:
-        _validate_perturbation(scenario.perturbation, check)
-
-
-def _validate_perturbation(u: PerturbationConfig, check) -> None:
-    check(_finite_positive(u.recovery_timeout), "perturbation.recovery_timeout",
-          f"must be > 0 s, got {u.recovery_timeout}")
-    end = 0.0
-    for k, pulse in enumerate(u.pulses):
-        field = f"perturbation.pulses[{k}]"
-        check(math.isfinite(pulse.start) and pulse.start >= end, f"{field}.start",
-              f"must be >= {end:g} s (pulses in time order, after the previous one's end), got "
-              f"{pulse.start}")
-        check(_finite_positive(pulse.duration), f"{field}.duration",
-              f"must be > 0 s, got {pulse.duration}")
-        check(math.isfinite(pulse.magnitude) and pulse.magnitude >= 0, f"{field}.magnitude",
-              f"must be >= 0 N, got {pulse.magnitude}")
-        check(len(pulse.direction) == 3 and all(math.isfinite(x) for x in pulse.direction)
-              and any(pulse.direction), f"{field}.direction",
-              f"needs 3 finite numbers, not all zero, got {pulse.direction}")
-        check(pulse.finger in (1, 2), f"{field}.finger", f"must be 1 or 2, got {pulse.finger}")
-        end = pulse.start + pulse.duration
 
 
 def perturbed(scenario: Scenario) -> Scenario:
@@ -400,10 +487,6 @@ def perturbed(scenario: Scenario) -> Scenario:
 def object_model_file(shape: str) -> Path:
     """The SDF file of ``object.shape``: a bundled model, or the user's file."""
     return Path(shape) if shape.endswith(".sdf") else model_path(f"sdf/{shape}.sdf")
-
-
-def _finite_positive(x: float) -> bool:
-    return math.isfinite(x) and x > 0
 
 
 def _first_line(e: Exception) -> str:

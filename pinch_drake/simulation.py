@@ -12,12 +12,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, EventStatus
 
 from pinch_drake.control import PinchController
-from pinch_drake.diagram import build_closed_loop
-from pinch_drake.hand import make_finger_plant, scenario_hand, tip_frames
-from pinch_drake.initial import solve_finger_ik, tip_targets_in_contact
+from pinch_drake.diagram import ClosedLoop, build_closed_loop
+from pinch_drake.rig import Rig, resolve
 from pinch_drake.scenario import Scenario, perturbed
-from pinch_drake.station.reference import set_reference_initial_state
-from pinch_drake.station.sim import analysis_plant
 
 
 class SimulationError(RuntimeError):
@@ -26,37 +23,25 @@ class SimulationError(RuntimeError):
 
 @dc.dataclass
 class SimulationLog:
-    """Logged signals (each n x T) at times ``t``, plus how long the run took."""
+    """Logged signals (each n x T) at times ``t`` of a run of ``rig`` on a station of
+    ``station_kind``, whose ``plant_state`` has the layout of ``plant`` (Station.plant), plus how
+    long the run took."""
 
-    scenario: Scenario
+    rig: Rig
     t: np.ndarray
     signals: dict[str, np.ndarray]
     wall_time_s: float
-    station_kind: str = "sim"
+    station_kind: str
+    plant: object
 
+    @property
+    def scenario(self) -> Scenario:
+        return self.rig.scenario
 
-def set_initial_conditions(diagram: Diagram, context, scenario: Scenario) -> np.ndarray:
-    """Puts the fingers in the scenario's initial grasp; returns q = [q1; q2]."""
-    station = diagram.GetSubsystemByName("station")
-    if not station.HasSubsystemNamed("plant"):
-        return set_reference_initial_state(station, context, scenario)
-    plant = station.GetSubsystemByName("plant")
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    hand = scenario_hand(scenario)
-    if scenario.initial.q is not None:
-        q = np.asarray(scenario.initial.q, dtype=float)
-    else:
-        station_context = station.GetMyContextFromRoot(context)
-        query = station.GetOutputPort("query_object").Eval(station_context)
-        object_body = plant.GetBodyByName("object")
-        (object_geometry,) = plant.GetCollisionGeometriesForBody(object_body)
-        targets = tip_targets_in_contact(scenario, query, object_geometry)
-        fingers, instances = make_finger_plant(hand)
-        q = solve_finger_ik(fingers, tip_frames(fingers, instances), targets, hand)
-    n = hand.joints_per_finger
-    for k, name in enumerate(hand.pinching):
-        plant.SetPositions(plant_context, plant.GetModelInstanceByName(name), q[k * n:(k + 1) * n])
-    return q
+    @property
+    def fingers(self) -> list:
+        """The pinching fingers' model instances in ``plant``, finger 1 first."""
+        return [self.plant.GetModelInstanceByName(name) for name in self.rig.hand.pinching]
 
 
 def _finite_state_monitor(diagram: Diagram):
@@ -71,6 +56,13 @@ def _finite_state_monitor(diagram: Diagram):
     return monitor
 
 
+def make_simulator(loop: ClosedLoop) -> Simulator:
+    """A Simulator of the closed loop, the station in the scenario's initial grasp."""
+    simulator = Simulator(loop.diagram)
+    loop.set_initial_conditions(simulator.get_mutable_context())
+    return simulator
+
+
 def simulate(scenario: Scenario, duration: float | None = None, meshcat: Meshcat | None = None,
              progress: bool | None = None, station_kind: str = "sim",
              controller: PinchController | None = None, meter: bool = False) -> SimulationLog:
@@ -80,18 +72,16 @@ def simulate(scenario: Scenario, duration: float | None = None, meshcat: Meshcat
     """
     scenario = perturbed(scenario)
     duration = scenario.duration if duration is None else duration
-    diagram = build_closed_loop(scenario, station_kind, meshcat=meshcat, controller=controller,
-                                meter=meter)
-    simulator = Simulator(diagram)
-    set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
+    loop = build_closed_loop(resolve(scenario), station_kind, meshcat=meshcat,
+                             controller=controller, meter=meter)
+    simulator = make_simulator(loop)
     if meshcat is not None:
         meshcat.StartRecording(set_visualizations_while_recording=True)
     wall = advance(simulator, duration, progress)
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-    return SimulationLog(scenario, *_collect(diagram, simulator.get_context(), scenario),
-                         wall_time_s=wall, station_kind=station_kind)
+    return collect(loop, simulator.get_context(), wall)
 
 
 def advance(simulator: Simulator, duration: float, progress: bool | None = None) -> float:
@@ -120,18 +110,20 @@ def advance(simulator: Simulator, duration: float, progress: bool | None = None)
     return time.perf_counter() - start
 
 
-def _collect(diagram: Diagram, context, scenario: Scenario):
-    signals = {}
-    for logger in diagram.GetSystems():
+def collect(loop: ClosedLoop, context, wall_time_s: float) -> SimulationLog:
+    """The logs of every ``log.*`` sink of the loop, and the object's velocity [w; v] (hand
+    frame) taken from ``plant_state``."""
+    signals, t = {}, None
+    for logger in loop.diagram.GetSystems():
         if logger.get_name().startswith("log."):
             log = logger.FindLog(context)
             t = log.sample_times().copy()
             signals[logger.get_name().removeprefix("log.")] = log.data().copy()
-    plant, _ = analysis_plant(scenario)
+    plant = loop.station.plant
     body = plant.GetBodyByName("object")
     v0 = plant.num_positions() + body.floating_velocities_start_in_v()
-    signals["object_velocity"] = signals["plant_state"][v0:v0 + 6]  # [w; v] in the hand frame
-    return t, signals
+    signals["object_velocity"] = signals["plant_state"][v0:v0 + 6]
+    return SimulationLog(loop.rig, t, signals, wall_time_s, loop.station.kind, plant)
 
 
 def _progress_bar(duration: float, show: bool):

@@ -13,8 +13,9 @@ from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.controller import build_hardware_controller, start_from_status
 from pinch_drake.hardware.fake_hand import build_fake_hand, fake_hand_scenario
 from pinch_drake.hardware.lcmtypes import hand_command_t, hand_status_t
+from pinch_drake.rig import resolve
 from pinch_drake.scenario import load_scenario
-from pinch_drake.simulation import set_initial_conditions
+from pinch_drake.simulation import make_simulator
 
 
 class LockstepPeer:
@@ -28,13 +29,14 @@ class LockstepPeer:
         self.scenario = load_scenario(scenario_name)
         self.period = self.scenario.controller.control_period
         self.hand_lcm, self.controller_lcm = DrakeLcm("memq://"), DrakeLcm("memq://")
-        hand_scenario = fake_hand_scenario(self.scenario, self.config)
-        self.hand = build_fake_hand(hand_scenario, self.hand_lcm, self.config)
-        self.hand_sim = Simulator(self.hand)
-        set_initial_conditions(self.hand, self.hand_sim.get_mutable_context(), hand_scenario)
+        self.hand_loop = build_fake_hand(resolve(fake_hand_scenario(self.scenario, self.config)),
+                                         self.hand_lcm, self.config)
+        self.hand = self.hand_loop.diagram
+        self.hand_sim = make_simulator(self.hand_loop)
         self.hand_sim.Initialize()
-        self.controller = build_hardware_controller(self.scenario, self.controller_lcm,
-                                                    self.config)
+        self.controller_loop = build_hardware_controller(resolve(self.scenario),
+                                                         self.controller_lcm, self.config)
+        self.controller = self.controller_loop.diagram
         self.controller_sim = Simulator(self.controller)
         self.to_controller = lambda channel, data: [(channel, data)]
         self.to_hand = lambda channel, data: [(channel, data)]
@@ -66,7 +68,7 @@ class LockstepPeer:
                     if self.first_status is None:
                         self.first_status = hand_status_t.decode(d)
         if self.controller_ticks < 0 and self.delivered_status_ticks:
-            start_from_status(self.controller, self.controller_sim.get_mutable_context(),
+            start_from_status(self.controller_loop, self.controller_sim.get_mutable_context(),
                               self.first_status)
             self.controller_sim.Initialize()
             self.controller_ticks = 0

@@ -152,16 +152,15 @@ def test_unstable_spin_friction_is_rejected(tmp_path):
 
 def test_non_finite_state_is_reported_as_divergence():
     """A NaN in the plant state stops the run with SimulationError naming the non-finite state."""
-    from pydrake.systems.analysis import Simulator
-
     from pinch_drake.diagram import build_closed_loop
     from pinch_drake.scenario import load_scenario
-    from pinch_drake.simulation import SimulationError, advance, set_initial_conditions
+    from pinch_drake.rig import resolve
+    from pinch_drake.simulation import SimulationError, advance, make_simulator
 
     scenario = load_scenario("sim_cube")
-    diagram = build_closed_loop(scenario)
-    simulator = Simulator(diagram)
-    set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
+    loop = build_closed_loop(resolve(scenario))
+    diagram = loop.diagram
+    simulator = make_simulator(loop)
     plant = diagram.GetSubsystemByName("station").GetSubsystemByName("plant")
     plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
     # MultibodyPlant's setters refuse NaN: write the discrete state directly.

@@ -10,11 +10,14 @@ import numpy as np
 import pytest
 
 from pinch_drake import contact_frames
-from pinch_drake.contact_frames import FINGER_Y, HAND_Y
 from pinch_drake.diagram import build_closed_loop
-from pinch_drake.hand import FINGER_NAMES, TIP_RADIUS
+from pinch_drake.hand import make_hand
+from pinch_drake.rig import resolve
 from pinch_drake.scenario import load_scenario
-from pinch_drake.simulation import set_initial_conditions
+
+HAND = make_hand("sim_finger")
+FINGER_Y = HAND.finger_y  # each finger's base y axis in the hand frame
+HAND_Y = HAND.tangent_reference
 
 
 def random_unit_vectors(n, seed=0):
@@ -32,12 +35,12 @@ def assert_right_handed_orthonormal(t_x, t_y, n_z, atol=1e-12):
 def test_tangents_complete_the_normal_to_a_right_handed_orthonormal_frame():
     """t_x, t_y unit and orthogonal with t_x x t_y = n_z, for random normals (any length)."""
     for n in random_unit_vectors(200):
-        t_x, t_y = contact_frames.tangents_from_normal(3.0 * n, contact_frames.HAND_Y)
+        t_x, t_y = contact_frames.tangents_from_normal(3.0 * n, HAND_Y)
         assert_right_handed_orthonormal(t_x, t_y, n)
         np.testing.assert_allclose(contact_frames.normal(t_x, t_y), n, atol=1e-12)
 
 
-@pytest.mark.parametrize("y_ref", contact_frames.FINGER_Y)
+@pytest.mark.parametrize("y_ref", FINGER_Y)
 def test_t_y_is_the_reference_axis_projected_on_the_tangent_plane(y_ref):
     """t_y lies in the plane of n_z and the finger's y axis and points along it."""
     for n in random_unit_vectors(200, seed=1):
@@ -49,11 +52,11 @@ def test_t_y_is_the_reference_axis_projected_on_the_tangent_plane(y_ref):
 
 
 def test_finger_y_axes_are_the_mounted_fingers_y_axes():
-    """FINGER_Y matches hand.FINGER_MOUNTS (finger 2 is finger 1 turned by pi about z)."""
-    from pinch_drake.hand import FINGER_MOUNTS
-
-    for y, X_HB in zip(contact_frames.FINGER_Y, FINGER_MOUNTS):
-        np.testing.assert_allclose(X_HB.rotation().matrix()[:, 1], y, atol=1e-12)
+    """The sim hand's finger_y are +H_y and -H_y (finger 2 is finger 1 turned by pi about z), and
+    the tangent reference is H_y, as the measured frames' convention says."""
+    np.testing.assert_allclose(np.array(FINGER_Y), [[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]],
+                               atol=1e-12)
+    np.testing.assert_allclose(HAND_Y, [0.0, 1.0, 0.0], atol=1e-12)
 
 
 def test_equilibrium_condition_3_is_consistent_on_a_wedge():
@@ -64,7 +67,7 @@ def test_equilibrium_condition_3_is_consistent_on_a_wedge():
     n1 = np.array([np.cos(np.radians(30)), 0.0, -np.sin(np.radians(30))])
     n2 = np.array([-np.cos(np.radians(15)), 0.0, -np.sin(np.radians(15))])
     (t_x1, _), (t_x2, _) = (contact_frames.tangents_from_normal(n, y)
-                            for n, y in zip((n1, n2), contact_frames.FINGER_Y))
+                            for n, y in zip((n1, n2), FINGER_Y))
     # (t_x1 + t_x2) . e = 0 with e in the x-z plane: e is perpendicular to t_x1 + t_x2.
     s = t_x1 + t_x2
     e = np.array([-s[2], 0.0, s[0]]) / np.hypot(s[0], s[2])
@@ -120,14 +123,14 @@ def test_mirror_frames_use_only_the_normals():
 def test_normal_along_hand_y_is_rejected():
     """A normal parallel to the hand's y axis has no t_y: ValueError, not a NaN frame."""
     with pytest.raises(ValueError, match="parallel"):
-        contact_frames.tangents_from_normal(np.array([0.0, -2.0, 0.0]), contact_frames.HAND_Y)
+        contact_frames.tangents_from_normal(np.array([0.0, -2.0, 0.0]), HAND_Y)
 
 
 @pytest.mark.parametrize("n_z", [[0.0, 0.0, 0.0], [np.nan, 0.0, 1.0], [1e200, 0.0, 1e200]])
 def test_zero_or_non_finite_normal_is_rejected(n_z):
     """A zero, NaN or overflowing normal is a ValueError naming it, not a division error."""
     with pytest.raises(ValueError, match="zero or not finite"):
-        contact_frames.tangents_from_normal(np.array(n_z), contact_frames.HAND_Y)
+        contact_frames.tangents_from_normal(np.array(n_z), HAND_Y)
 
 
 def test_pack_and_unpack_are_inverse():
@@ -141,11 +144,10 @@ def test_pack_and_unpack_are_inverse():
 
 def station_at_initial_grasp(scenario):
     """(station, station context, plant, plant context) at the scenario's initial grasp."""
-    diagram = build_closed_loop(scenario)
-    context = diagram.CreateDefaultContext()
-    set_initial_conditions(diagram, context, scenario)
-    station = diagram.GetSubsystemByName("station")
-    plant = station.GetSubsystemByName("plant")
+    loop = build_closed_loop(resolve(scenario))
+    context = loop.diagram.CreateDefaultContext()
+    loop.set_initial_conditions(context)
+    station, plant = loop.station.diagram, loop.station.plant
     return station, station.GetMyContextFromRoot(context), plant, plant.GetMyContextFromRoot(context)
 
 
@@ -161,7 +163,7 @@ class Grasp:
         self.n_z = (np.cross(t_x1, t_y1), np.cross(t_x2, t_y2))
         self.p_tip = tuple(
             plant.GetFrameByName("tip_center", plant.GetModelInstanceByName(name))
-            .CalcPoseInWorld(plant_context).translation().copy() for name in FINGER_NAMES)
+            .CalcPoseInWorld(plant_context).translation().copy() for name in HAND.pinching)
         body = plant.GetBodyByName("object")
         self.p_object = body.EvalPoseInWorld(plant_context).translation().copy()
         query = station.GetOutputPort("query_object").Eval(context)
@@ -220,7 +222,7 @@ def test_contact_point_p_tip_plus_r_n_z_lies_on_the_object_surface(grasp, reques
     """p_tip + r n_z is within 1 mm of the object's surface (the contact point of eq. cons)."""
     g = request.getfixturevalue(grasp)
     for n_z, p_tip in zip(g.n_z, g.p_tip):
-        assert abs(g.object_distance(p_tip + TIP_RADIUS * n_z)) < 1e-3
+        assert abs(g.object_distance(p_tip + HAND.tip_radius * n_z)) < 1e-3
 
 
 def test_ground_truth_normal_is_the_inward_face_normal_of_a_tilted_cube(tilted):

@@ -12,9 +12,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from pinch_drake.control import PinchController, step_kernel
-from pinch_drake.hand import (JOINTS_PER_FINGER, NUM_JOINTS, SIM_HAND, make_finger_plant,
-                              make_hand, tip_frames)
+from pinch_drake.hand import make_finger_plant, make_hand, tip_frames
 from pinch_drake.scenario import ControllerConfig
+
+HAND = make_hand("sim_finger")
+NUM_JOINTS, JOINTS_PER_FINGER = HAND.num_joints, HAND.joints_per_finger
 
 CONFIG = ControllerConfig(f_d=3.7, K_v=[0.05, 0.06, 0.07, 0.08], r=0.015, control_period=0.002)
 N_RANDOM = 20
@@ -25,7 +27,7 @@ class Kinematics:
     """Tip-centre positions and finite-difference Jacobians from a separate fingers-only plant."""
 
     def __init__(self):
-        self.plant, instances = make_finger_plant()
+        self.plant, instances = make_finger_plant(HAND)
         self.frames = tip_frames(self.plant, instances)
         self.context = self.plant.CreateDefaultContext()
         self.lower = self.plant.GetPositionLowerLimits()
@@ -64,7 +66,7 @@ def kin():
 
 @pytest.fixture(scope="module")
 def controller():
-    return PinchController(CONFIG)
+    return PinchController(CONFIG, HAND)
 
 
 def random_frames(rng):
@@ -195,7 +197,7 @@ def test_joint_torques_match_eq_control_at_random_states(controller, kin):
 
 
 def test_tip_frames_sit_where_the_finger_model_puts_them(controller, kin):
-    """The controller's plant and tip frames give the same tip positions as make_finger_plant()."""
+    """The controller's plant and tip frames give the same tip positions as make_finger_plant(HAND)."""
     rng = np.random.default_rng(2)
     context = controller.plant.CreateDefaultContext()
     for _ in range(5):
@@ -224,7 +226,8 @@ def turns(kin, q, dq, frames):
 def test_continuous_rolling_rates_are_the_paper_rates(kin):
     """With control_period 0 the rolling angles' derivatives are [t_y1.w_t1, -t_y2.w_t2,
     t_x1.w_t1, t_x2.w_t2] on the controller's frames."""
-    controller = PinchController(ControllerConfig(**{**CONFIG.__dict__, "control_period": 0.0}))
+    controller = PinchController(ControllerConfig(**{**CONFIG.__dict__, "control_period": 0.0}),
+                                 HAND)
     rng = np.random.default_rng(3)
     for _ in range(N_RANDOM):
         q, v, frames, rolling = random_case(kin, rng)
@@ -381,7 +384,7 @@ def test_damping_term_is_minus_K_v_per_joint(controller, kin):
     np.testing.assert_allclose(delta, -np.tile(CONFIG.K_v, 2) * v, atol=1e-12)
 
 
-@pytest.mark.parametrize("hand", [SIM_HAND, make_hand("smg", ("F2", "F3"))], ids=lambda h: h.name)
+@pytest.mark.parametrize("hand", [HAND, make_hand("smg", ("F2", "F3"))], ids=lambda h: h.name)
 def test_compiled_tip_kinematics_match_the_plant(hand):
     """step_kernel's Jacobians and tip positions, from the chains it reads off the plant, against
     the plant's own CalcJacobianSpatialVelocity and tip poses at random joint angles."""

@@ -12,7 +12,8 @@ from pydrake.systems.analysis import Simulator
 from pinch_drake.analysis.metrics import compute_metrics
 from pinch_drake.control import PinchController
 from pinch_drake.control.grasp_phase import GraspPhaseLogic, Phase, TruthContactFlags
-from pinch_drake.hardware.protocol import MODE_HOLD, MODE_POSITION, MODE_TORQUE
+from pinch_drake.control.modes import MODE_HOLD, MODE_POSITION, MODE_TORQUE
+from pinch_drake.hand import make_hand
 from pinch_drake.scenario import (ControllerConfig, PhasesConfig, ScenarioError, load_scenario,
                                   validate)
 from pinch_drake.simulation import simulate
@@ -165,7 +166,7 @@ def test_joint_mode_driver_pd_in_position_mode_and_passes_torques_in_torque_mode
 def test_disabled_controller_outputs_zero_and_resets_its_rolling_angles():
     """While disabled: zero torques, the angles reset, and this step's q recorded, so that once
     enabled the angles integrate from the last disabled step."""
-    controller = PinchController(ControllerConfig())
+    controller = PinchController(ControllerConfig(), make_hand("sim_finger"))
     context = controller.CreateDefaultContext()
     controller.GetInputPort("finger_state").FixValue(context, np.r_[CLOSING_Q, np.ones(8)])
     controller.GetInputPort("contact_frames").FixValue(context, np.r_[1, 0, 0, 0, 1, 0, -1, 0, 0,

@@ -23,7 +23,7 @@ import pytest
 from pinch_drake.analysis.metrics import compute_metrics
 from pinch_drake.hardware.lcmtypes import hand_command_t
 from pinch_drake.hardware.netns import BIN, can_make_namespaces, deploy_commands, run_in_namespace
-from pinch_drake.hardware.protocol import MODE_HOLD, MODE_TORQUE
+from pinch_drake.control.modes import MODE_HOLD, MODE_TORQUE
 from pinch_drake.scenario import load_scenario
 from pinch_drake.simulation import simulate
 

@@ -9,7 +9,7 @@ import pytest
 from hardware_peer import LockstepPeer
 from pinch_drake.control.grasp_phase import Phase
 from pinch_drake.hardware.config import HardwareConfig
-from pinch_drake.hardware.protocol import MODE_POSITION, MODE_TORQUE
+from pinch_drake.control.modes import MODE_POSITION, MODE_TORQUE
 
 CONFIG = HardwareConfig(command_guard_time=0.02)
 PERIOD = 0.001

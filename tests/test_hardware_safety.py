@@ -12,20 +12,22 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from hardware_peer import LockstepPeer, corrupt_command, corrupt_status
-from pinch_drake.hand import make_finger_plant
+from pinch_drake.hand import make_finger_plant, make_hand
 from pinch_drake.hardware.commands import fake_hand_log, wait_for_status
 from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.controller import build_hardware_controller, start_from_status
 from pinch_drake.hardware.lcmtypes import hand_command_t
-from pinch_drake.hardware.protocol import MODE_HOLD, MODE_NONE, MODE_POSITION, MODE_TORQUE, Reason
+from pinch_drake.control.modes import MODE_HOLD, MODE_NONE, MODE_POSITION, MODE_TORQUE
+from pinch_drake.hardware.protocol import Reason
 from pinch_drake.hardware.safety import NEVER, CommandGuard, HandDriver, joint_limits
 from pinch_drake.hardware.translators import estop_message
+from pinch_drake.hardware.station import joint_names
+from pinch_drake.rig import resolve
 from pinch_drake.scenario import load_scenario
-from pinch_drake.station.hardware import joint_names
 
 # A short guard time so that the grasp starts after 20 ms of hand time.
 CONFIG = HardwareConfig(command_guard_time=0.02)
-PLANT, INSTANCES = make_finger_plant()
+PLANT, INSTANCES = make_finger_plant(make_hand("sim_finger"))
 LIMITS = joint_limits(PLANT, INSTANCES, CONFIG, 0.015)
 STALE_TICKS = round(CONFIG.stale_status / 0.001)
 
@@ -55,7 +57,7 @@ def reasons(peer) -> np.ndarray:
 def test_no_command_before_the_first_status():
     lcm = DrakeLcm("memq://")
     scenario = load_scenario("sim_cube")
-    diagram = build_hardware_controller(scenario, lcm, CONFIG)
+    diagram = build_hardware_controller(resolve(scenario), lcm, CONFIG).diagram
     published = []
     lcm.Subscribe(CONFIG.command_channel, lambda d: published.append(hand_command_t.decode(d)))
     assert not wait_for_status(lcm, CONFIG.status_channel, joint_names(PLANT, INSTANCES), 0.05)
@@ -296,9 +298,10 @@ def test_the_controller_starts_from_the_hands_first_status(peer):
     first = peer.first_status
     assert np.linalg.norm(first.position) > 0.5
     lcm = DrakeLcm("memq://")
-    diagram = build_hardware_controller(peer.scenario, lcm, CONFIG)
+    loop = build_hardware_controller(resolve(peer.scenario), lcm, CONFIG)
+    diagram = loop.diagram
     simulator = Simulator(diagram)
-    start_from_status(diagram, simulator.get_mutable_context(), first)
+    start_from_status(loop, simulator.get_mutable_context(), first)
     simulator.AdvanceTo(0.003)
     lcm.Publish(CONFIG.status_channel, first.encode())  # the same status, arriving late
     simulator.AdvanceTo(0.006)
@@ -318,7 +321,7 @@ def test_fake_hands_rolling_angles_are_the_controllers(peer):
     peer.run(1.0)
     assert peer.controller_log("reason")[0][0] == Reason.OK
     assert peer.hand_log("driver_counts")[2, -1] > 0  # commands sent within the guard time
-    hand = fake_hand_log(peer.hand, peer.hand_sim.get_context(), peer.scenario, 1.0)
+    hand = fake_hand_log(peer.hand_loop, peer.hand_sim.get_context(), 1.0)
     controller = peer.controller_log("rolling_angles")
     difference = np.degrees(np.abs(hand.signals["rolling_angles"][:, -1] - controller[:, -1]))
     print("final rolling angles, hand's reconstruction - controller's [deg]:", difference)
@@ -327,5 +330,5 @@ def test_fake_hands_rolling_angles_are_the_controllers(peer):
     alone = LockstepPeer(config=CONFIG)
     alone.to_hand = lambda channel, data: []
     alone.run(0.1)
-    log = fake_hand_log(alone.hand, alone.hand_sim.get_context(), alone.scenario, 0.1)
+    log = fake_hand_log(alone.hand_loop, alone.hand_sim.get_context(), 0.1)
     np.testing.assert_array_equal(log.signals["rolling_angles"], 0.0)

@@ -11,21 +11,26 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmSubscriberSystem
 
-from pinch_drake.contact_frames import FINGER_Y, tangents_from_normal
-from pinch_drake.hand import make_finger_plant, tip_frames
+from pinch_drake.contact_frames import tangents_from_normal
+from pinch_drake.hand import make_finger_plant, make_hand, tip_frames
 from pinch_drake.hardware.lcmtypes import hand_command_t, hand_status_t, tactile_image_t
-from pinch_drake.hardware.protocol import MODE_TORQUE, Reason
+from pinch_drake.control.modes import MODE_TORQUE
+from pinch_drake.hardware.protocol import Reason
 from pinch_drake.hardware.tactile_frames import TactileContactFrames, TactilePoseFromTruth
 from pinch_drake.hardware.translators import (HandCommandReceiver, HandCommandSender,
                                               HandStatusReceiver, HandStatusSender,
                                               TactileImageReceiver, TactilePoseReceiver,
                                               TactilePoseSender, image_message, shared)
+from pinch_drake.diagram import make_station
+from pinch_drake.hardware.config import HardwareConfig
+from pinch_drake.rig import resolve
 from pinch_drake.scenario import load_scenario
-from pinch_drake.station import make_station
-from pinch_drake.station.hardware import joint_names
+from pinch_drake.hardware.station import joint_names
 
 ROOT = Path(__file__).resolve().parents[1]
-PLANT, INSTANCES = make_finger_plant()
+HAND = make_hand("sim_finger")
+FINGER_Y = HAND.finger_y
+PLANT, INSTANCES = make_finger_plant(HAND)
 NAMES = joint_names(PLANT, INSTANCES)
 RNG = np.random.default_rng(0)
 
@@ -122,7 +127,7 @@ def test_tactile_pose_round_trip_reproduces_the_contact_frames():
     frames = np.concatenate([v for i, n in enumerate(normals)
                              for v in tangents_from_normal(n, FINGER_Y[i])])
     state = np.concatenate((q, np.zeros(8)))
-    truth = TactilePoseFromTruth()
+    truth = TactilePoseFromTruth(HAND)
     poses = []
     for i in (1, 2):
         pose = output(truth, f"pose_{i}", finger_state=state, contact_frames=frames,
@@ -130,15 +135,18 @@ def test_tactile_pose_round_trip_reproduces_the_contact_frames():
         msg = output(TactilePoseSender(i), "lcm_message", pose=pose)
         poses.append(output(TactilePoseReceiver(i), "pose", lcm_message=msg))
     assert poses[0][0] == 1 and poses[0][1] == 1 and np.isclose(poses[1][3], 2e-4)
-    estimated = output(TactileContactFrames(), "contact_frames", finger_state=state,
+    estimated = output(TactileContactFrames(HAND), "contact_frames", finger_state=state,
                        pose_1=poses[0], pose_2=poses[1])
     np.testing.assert_allclose(estimated, frames, atol=1e-12)
 
 
 def test_hardware_station_has_the_sim_stations_finger_ports_and_no_cheats():
     scenario = load_scenario("sim_cube")
-    hardware = make_station(scenario, "hardware", lcm=DrakeLcm("memq://"))
-    sim = make_station(scenario, "sim")
+    rig = resolve(scenario)
+    hardware = make_station(rig, "hardware", lcm=DrakeLcm("memq://"), config=HardwareConfig())
+    sim = make_station(rig, "sim")
+    assert hardware.cheats == frozenset() and "contact_truth.contact_frames" in sim.cheats
+    hardware, sim = hardware.diagram, sim.diagram
 
     def names(system, kind):
         ports = (system.get_output_port(i) for i in range(system.num_output_ports())) \

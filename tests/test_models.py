@@ -8,8 +8,10 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.multibody.tree import CalcSpatialInertia
 
-from pinch_drake.hand import TIP_RADIUS, make_finger_plant, tip_frames
+from pinch_drake.hand import make_finger_plant, make_hand, tip_frames
 from pinch_drake.resources import model_path
+
+HAND = make_hand("sim_finger")
 
 OBJECTS = {
     "cube": Box(0.048, 0.048, 0.048),
@@ -49,7 +51,7 @@ def test_trapezoid_has_the_papers_dimensions():
 
 
 def test_finger_has_four_geared_joints_and_a_tip_frame():
-    plant, instances = make_finger_plant()
+    plant, instances = make_finger_plant(HAND)
     assert plant.num_positions() == 8 and plant.num_actuators() == 8
     for i in range(plant.num_actuators()):
         actuator = plant.get_joint_actuator(plant.GetJointActuatorIndices()[i])
@@ -68,6 +70,6 @@ def test_finger_tip_collision_is_a_sphere_of_radius_r_at_tip_center():
     (tip,) = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("link3", finger))
     assert inspector.GetName(tip).endswith("tip")
     assert isinstance(inspector.GetShape(tip), Sphere)
-    assert inspector.GetShape(tip).radius() == TIP_RADIUS == 0.015
+    assert inspector.GetShape(tip).radius() == HAND.tip_radius == 0.015
     X_BT = plant.GetFrameByName("tip_center", finger).GetFixedPoseInBodyFrame()
     np.testing.assert_allclose(inspector.GetPoseInFrame(tip).translation(), X_BT.translation())

@@ -14,7 +14,6 @@ from pinch_drake.analysis.passivity import DVDT_TOLERANCE, verify_passivity
 from pinch_drake.contact_frames import normal, unpack
 from pinch_drake.control import PinchController, step_kernel
 from pinch_drake.control.frame_error import ContactFrameError
-from pinch_drake.hand import NUM_JOINTS
 from pinch_drake.scenario import load_scenario
 from pinch_drake.simulation import simulate
 from pinch_drake.station.reference import station_state_from_plant_state
@@ -58,7 +57,7 @@ def test_reference_cube_passes(cube):
 def test_dissipation_meter_agrees_with_the_logged_joint_speeds(cube):
     """int W_joint from the meter against a trapezoidal integral of K_v q'^2 over the log."""
     log = cube.log
-    v = log.signals["finger_state"][NUM_JOINTS:]
+    v = log.signals["finger_state"][log.rig.hand.num_joints:]
     K_v = np.tile(log.scenario.controller.K_v, 2)
     integral = np.trapezoid(K_v @ v**2, log.t)
     assert log.signals["energy"][2, -1] == pytest.approx(integral, rel=1e-2)
@@ -76,10 +75,10 @@ def test_flipped_damping_fails_with_a_reason():
 def test_linearisation_sees_the_flipped_damping(cube):
     """The same equilibrium (damping does not move it) is unstable with the sign flipped."""
     log = cube.log
-    x = station_state_from_plant_state(log.scenario, log.signals["plant_state"][:, -1])
+    x = station_state_from_plant_state(log.rig, log.signals["plant_state"][:, -1])
     rolling = log.signals["rolling_angles"][:, -1]
-    good = linearize_at_equilibrium(log.scenario, x, rolling)
-    bad = linearize_at_equilibrium(log.scenario, x, rolling, FlippedDamping)
+    good = linearize_at_equilibrium(log.rig, x, rolling)
+    bad = linearize_at_equilibrium(log.rig, x, rolling, FlippedDamping)
     assert good.eig_max_real <= 1e-6 and bad.eig_max_real > 1.0
     assert good.equilibrium_residual < 1e-6 and bad.equilibrium_residual < 1e-6
 

@@ -8,7 +8,6 @@ import json
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
 
 from pinch_drake import contact_frames
 from pinch_drake.analysis import payload
@@ -18,7 +17,8 @@ from pinch_drake.diagram import build_closed_loop
 from pinch_drake.output import EXIT_FAILED, EXIT_USER_ERROR
 from pinch_drake.scenario import (PerturbationConfig, PulseConfig, ScenarioError, load_scenario,
                                   validate)
-from pinch_drake.simulation import SimulationLog, set_initial_conditions
+from pinch_drake.rig import resolve
+from pinch_drake.simulation import SimulationLog, make_simulator
 from pinch_drake.station.sim import make_sim_station
 
 
@@ -31,9 +31,9 @@ def test_pulses_reach_the_plant_at_their_times_with_their_magnitudes():
                       PulseConfig(start=0.02, magnitude=0.5, duration=0.01, direction=[0, 1, 1]),
                       PulseConfig(start=0.04, magnitude=2.0, duration=0.005, direction=[0, 0, -3],
                                   finger=1, body="link2"))
-    diagram = build_closed_loop(scenario)
-    simulator = Simulator(diagram)
-    set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
+    loop = build_closed_loop(resolve(scenario))
+    diagram = loop.diagram
+    simulator = make_simulator(loop)
     plant = diagram.GetSubsystemByName("station").GetSubsystemByName("plant")
     pushes = {}
     for t in (0.0195, 0.0205, 0.0295, 0.0305, 0.0405, 0.0445, 0.0455):
@@ -59,7 +59,8 @@ def test_pulses_reach_the_plant_at_their_times_with_their_magnitudes():
 def log_of_speeds(scenario, t, speed):
     """A log whose eight joints all move at ``speed`` (the rest of the signals unused)."""
     x = np.vstack([np.zeros((8, t.size)), np.tile(speed, (8, 1))])
-    return SimulationLog(scenario, t, {"finger_state": x}, wall_time_s=1.0)
+    return SimulationLog(resolve(scenario), t, {"finger_state": x}, wall_time_s=1.0,
+                         station_kind="sim", plant=None)
 
 
 def test_recovery_is_the_time_after_each_pulse_until_the_joints_stay_still():
@@ -108,9 +109,9 @@ def test_a_push_that_breaks_the_grasp_is_reported_and_fails(tmp_path, capsys):
 
 def test_contact_normal_forces_are_the_contact_results_along_their_own_normals():
     scenario = load_scenario("sim_cube")
-    diagram = build_closed_loop(scenario)
-    simulator = Simulator(diagram)
-    set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
+    loop = build_closed_loop(resolve(scenario))
+    diagram = loop.diagram
+    simulator = make_simulator(loop)
     simulator.AdvanceTo(0.05)
     station = diagram.GetSubsystemByName("station")
     context = station.GetMyContextFromRoot(simulator.get_context())
@@ -177,7 +178,7 @@ def test_soft_and_heavy_object_options_reach_the_plant():
     scenario = load_scenario("grasp_brain")
     scenario.object.mass = 0.05
     scenario.gravity, scenario.gravity_on_fingers = True, False
-    station = make_sim_station(scenario)
+    station = make_sim_station(resolve(scenario)).diagram
     plant = station.GetSubsystemByName("plant")
     context = plant.CreateDefaultContext()
     obj = plant.GetBodyByName("object")
@@ -193,7 +194,7 @@ def test_soft_and_heavy_object_options_reach_the_plant():
     assert plant.is_gravity_enabled(obj.model_instance())
     scenario.object.mass = 0.001  # lighter than the 2.1 g model
     with pytest.raises(ScenarioError, match="object.mass"):
-        make_sim_station(scenario)
+        make_sim_station(resolve(scenario))
 
 
 def user_error(capsys, *argv):
@@ -214,7 +215,7 @@ def test_bad_pulses_are_one_line_errors(capsys, pulses, field):
 
 
 def test_bad_perturbation_options_are_one_line_errors(capsys, tmp_path):
-    assert "perturbation.recovery_timeout" in user_error(
+    assert "--recovery-timeout: needs a finite duration > 0 s" in user_error(
         capsys, "experiment", "perturbation", "--recovery-timeout", "-1")
     assert "pulses[1].start" in user_error(
         capsys, "experiment", "perturbation", "--pulses", "1:2:0.5", "1.2:1:0.1")

@@ -12,24 +12,22 @@ from pydrake.systems.primitives import LogVectorOutput
 from pinch_drake.analysis.dissipation import DissipationMeter
 from pinch_drake.analysis.equilibrium import equilibrium_series, tip_positions
 from pinch_drake.control import PinchController
-from pinch_drake.diagram import LOGGED as DIAGRAM_LOGGED
-from pinch_drake.diagram import build_closed_loop
-from pinch_drake.hand import NUM_JOINTS
+from pinch_drake.diagram import build_closed_loop, make_station
 from pinch_drake.resources import model_path
+from pinch_drake.rig import resolve
 from pinch_drake.scenario import ScenarioError, load_scenario
 from pinch_drake.simulation import simulate
-from pinch_drake.station import make_station
-from pinch_drake.station.convex import (Box, ConvexPolytope, Ellipsoid, ImplicitConvexShape,
+from pinch_drake.hand import make_hand
+from pinch_drake.convex import (Box, ConvexPolytope, Ellipsoid, ImplicitConvexShape,
                                         Sphere)
-from pinch_drake.station.object_model import load_object_model
-from pinch_drake.station.reference import quaternion_to_rotation, set_reference_initial_state
-from pinch_drake.station.sim import analysis_plant
+from pinch_drake.object_model import load_object_model
+from pinch_drake.station.reference import quaternion_to_rotation
 
-# The closed loop's signals (less the sim plant's state) plus the reference station's own.
-LOGGED = {**{k: v for k, v in DIAGRAM_LOGGED.items() if k != "plant_state"},
-          "multipliers": ("station", "multipliers"),
-          "object_state": ("station", "object_state"),
-          "energy": ("energy_meter", "energy")}
+# The station's signals (less the sim plant's state), the controller's and the reference
+# station's own.
+STATION_LOGGED = ("finger_state", "contact_forces", "contact_points", "contact_frames",
+                  "signed_distance")
+HAND = make_hand("sim_finger")
 ACCURACY = 1e-6
 LOG_PERIOD = 5e-4
 
@@ -38,35 +36,42 @@ def run_closed_loop(name: str, duration: float):
     """Reference station + PinchController on the station's contact frames (no torque hold), with
     the station's own cheat outputs logged too."""
     scenario = load_scenario(name)
+    rig = resolve(scenario)
     builder = DiagramBuilder()
-    station = builder.AddSystem(make_station(scenario, "reference"))
-    controller = builder.AddNamedSystem("controller", PinchController(scenario.controller))
-    builder.Connect(station.GetOutputPort("fingers.state_measured"),
+    station = make_station(rig, "reference")
+    builder.AddSystem(station.diagram)
+    controller = builder.AddNamedSystem("controller", PinchController(scenario.controller,
+                                                                      rig.hand))
+    builder.Connect(station.port("fingers.state_measured"),
                     controller.GetInputPort("finger_state"))
-    builder.Connect(station.GetOutputPort("contact_truth.contact_frames"),
+    builder.Connect(station.port("contact_truth.contact_frames"),
                     controller.GetInputPort("contact_frames"))
     builder.Connect(controller.GetOutputPort("joint_torques"),
-                    station.GetInputPort("fingers.torque_commanded"))
-    meter = builder.AddNamedSystem("energy_meter", DissipationMeter(scenario))
-    for port, (system, source) in (("joint_torques", (controller, "joint_torques")),
-                                   ("finger_state", (station, "fingers.state_measured")),
-                                   ("plant_state", (station, "plant_state")),
-                                   ("contact_points", (station, "contact_truth.contact_points"))):
-        builder.Connect(system.GetOutputPort(source), meter.GetInputPort(port))
-    systems = {"station": station, "controller": controller, "energy_meter": meter}
-    loggers = {name: LogVectorOutput(systems[s].GetOutputPort(port), builder, LOG_PERIOD)
-               for name, (s, port) in LOGGED.items()}
+                    station.diagram.GetInputPort("fingers.torque_commanded"))
+    meter = builder.AddNamedSystem("energy_meter", DissipationMeter(rig, station.plant, 0.0))
+    for port, source in (("joint_torques", controller.GetOutputPort("joint_torques")),
+                         ("finger_state", station.port("fingers.state_measured")),
+                         ("plant_state", station.port("plant_state")),
+                         ("contact_points", station.port("contact_truth.contact_points"))):
+        builder.Connect(source, meter.GetInputPort(port))
+    ports = {name: station.port(station.logged[name]) for name in STATION_LOGGED}
+    ports.update({"rolling_angles": controller.GetOutputPort("rolling_angles"),
+                  "joint_torques": controller.GetOutputPort("joint_torques"),
+                  "multipliers": station.port("multipliers"),
+                  "object_state": station.port("object_state"),
+                  "energy": meter.GetOutputPort("energy")})
+    loggers = {name: LogVectorOutput(port, builder, LOG_PERIOD) for name, port in ports.items()}
     diagram = builder.Build()
     simulator = Simulator(diagram)
     simulator.get_mutable_integrator().set_target_accuracy(ACCURACY)
-    set_reference_initial_state(station, simulator.get_mutable_context(), scenario)
+    station.set_initial_state(simulator.get_mutable_context())
     start = time.perf_counter()
     simulator.AdvanceTo(duration)
     wall = time.perf_counter() - start
     context = simulator.get_context()
     log = {name: logger.FindLog(context).data().copy() for name, logger in loggers.items()}
     log["t"] = loggers["finger_state"].FindLog(context).sample_times().copy()
-    return scenario, station, log, wall
+    return scenario, station.diagram, log, wall
 
 
 @pytest.fixture(scope="module")
@@ -84,12 +89,12 @@ def test_constraint_drift_stays_below_a_micrometre(cube_run):
 def test_grasp_force_approaches_f_d(cube_run):
     """Condition 2: within 1 s the contact forces are within a few % of f_d (like the sim)."""
     scenario, _, log, _ = cube_run
-    eq = equilibrium_series(log, scenario.controller.f_d)
+    eq = equilibrium_series(log, scenario.controller.f_d, HAND)
     print(f"cube: force error at 1 s {eq.force_error_rel[-1]:.2%}")
     assert eq.force_error_rel[-1] < 0.03
     assert eq.force_error_rel[-1] < 0.5 * eq.force_error_rel[0]
     # Along t1t2: tip 1 pushes the object along +t1t2, tip 2 along -t1t2.
-    p_t = tip_positions(log["finger_state"][:, -1:])[:, 0]
+    p_t = tip_positions(log["finger_state"][:, -1:], HAND)[:, 0]
     t1t2 = (p_t[3:] - p_t[:3]) / np.linalg.norm(p_t[3:] - p_t[:3])
     f1, f2 = log["contact_forces"][:3, -1], log["contact_forces"][3:, -1]
     along = np.array([f1 @ t1t2, -(f2 @ t1t2)])
@@ -108,7 +113,7 @@ def test_agrees_with_the_sim_station(cube_run):
     within 0.2 % and the angle between t1t2 and c1c2 within 0.1 deg."""
     scenario, _, log, _ = cube_run
     sim = simulate(scenario, duration=1.0, progress=False)
-    ref, comp = (equilibrium_series(s, scenario.controller.f_d) for s in (log, sim.signals))
+    ref, comp = (equilibrium_series(s, scenario.controller.f_d, HAND) for s in (log, sim.signals))
     assert np.allclose(ref.grasp_force[:, -1], comp.grasp_force[:, -1], rtol=2e-3)
     assert abs(ref.parallel_angle_deg[-1] - comp.parallel_angle_deg[-1]) < 0.1
 
@@ -122,7 +127,7 @@ def _kinetic_energy(station, log):
     out = np.empty(x.shape[1])
     for k in range(x.shape[1]):
         plant.SetPositionsAndVelocities(context, x[:, k])
-        v = x[NUM_JOINTS:, k]
+        v = x[HAND.num_joints:, k]
         R = quaternion_to_rotation(obj[3:7, k])
         w_o, v_o = obj[7:10, k], obj[10:13, k]
         out[k] = 0.5 * (v @ plant.CalcMassMatrix(context) @ v + dynamics.object.mass * v_o @ v_o
@@ -136,7 +141,7 @@ def test_energy_balance(cube_run):
     the controller's forward-Euler rolling angles (1 ms)."""
     scenario, station, log, _ = cube_run
     kinetic = _kinetic_energy(station, log)
-    p_t = tip_positions(log["finger_state"])
+    p_t = tip_positions(log["finger_state"], HAND)
     distance = np.linalg.norm(p_t[3:] - p_t[:3], axis=0)
     work_in, spin_loss, joint_loss = log["energy"]
     station_residual = np.abs(kinetic - kinetic[0] - work_in + spin_loss).max() / kinetic.max()
@@ -162,12 +167,12 @@ def test_the_closed_loop_diagram_runs_on_the_reference_station():
     """pinch_drake.diagram's closed loop (torque hold, loggers) takes the station as it is; its
     plant_state has the sim plant's layout."""
     scenario = load_scenario("sim_cube")
-    diagram = build_closed_loop(scenario, station_kind="reference")
+    loop = build_closed_loop(resolve(scenario), station_kind="reference")
+    diagram = loop.diagram
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    station = diagram.GetSubsystemByName("station")
-    set_reference_initial_state(station, context, scenario)
-    plant, fingers = analysis_plant(scenario)
+    loop.set_initial_conditions(context)
+    station, plant = loop.station.diagram, loop.station.plant
     plant_context = plant.CreateDefaultContext()
     station_context = station.GetMyContextFromRoot(context)
     plant.SetPositionsAndVelocities(
@@ -182,14 +187,15 @@ def test_the_closed_loop_diagram_runs_on_the_reference_station():
 def test_initial_state_off_the_manifold_is_rejected():
     scenario = load_scenario("sim_cube")
     scenario.initial.q = [0.0, 0.0, 0.9, 0.65] * 2
-    station = make_station(scenario, "reference")
+    station = make_station(resolve(scenario), "reference")
     with pytest.raises(ScenarioError, match="from the object's surface"):
-        set_reference_initial_state(station, station.CreateDefaultContext(), scenario)
+        station.set_initial_state(station.diagram.CreateDefaultContext())
 
 
 def test_ports_match_the_sim_station():
     scenario = load_scenario("sim_cube")
-    reference, sim = make_station(scenario, "reference"), make_station(scenario, "sim")
+    rig = resolve(scenario)
+    reference, sim = (make_station(rig, kind).diagram for kind in ("reference", "sim"))
     for port in ("fingers.state_measured", "fingers.torque_measured",
                  "contact_truth.contact_frames", "contact_truth.contact_forces",
                  "contact_truth.contact_points", "contact_truth.signed_distance"):

@@ -21,7 +21,7 @@ def test_each_object_heads_for_the_equilibrium_manifold(name):
     """In 3 s the grasp force approaches f_d, t1t2 turns towards c1c2 and motion dies out."""
     log = simulate(load_scenario(name), duration=3.0, progress=False)
     f_d = log.scenario.controller.f_d
-    eq = equilibrium_series(log.signals, f_d)
+    eq = equilibrium_series(log.signals, f_d, log.rig.hand)
     m = compute_metrics(log)
     assert m["contact_lost_at_s"] is None
     assert m["force_error_rel"] < 0.03

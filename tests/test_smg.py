@@ -1,4 +1,4 @@
-"""The Shadow Modular Grasper-like hand (hand.SMG_HAND, models/sdf/smg_finger.sdf): its model, its
+"""The Shadow Modular Grasper-like hand (hand "smg", models/sdf/smg_finger.sdf): its model, its
 scenario on the sim and reference stations, and the deploy path's ports sized for its 6 joints."""
 
 import dataclasses as dc
@@ -10,15 +10,18 @@ from pydrake.systems.framework import DiagramBuilder
 from hardware_peer import LockstepPeer
 from pinch_drake.analysis.metrics import compute_metrics
 from pinch_drake.control import PinchController
-from pinch_drake.hand import SMG_HAND, make_finger_plant, make_hand, scenario_hand, tip_frames
+from pinch_drake.hand import make_finger_plant, make_hand, scenario_hand, tip_frames
 from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.lcmtypes import hand_status_t
-from pinch_drake.hardware.protocol import MODE_TORQUE
+from pinch_drake.control.modes import MODE_TORQUE
 from pinch_drake.hardware.safety import derived_torque_limits
 from pinch_drake.scenario import ScenarioError, load_scenario, validate
 from pinch_drake.simulation import simulate
-from pinch_drake.station import make_station
+from pinch_drake.diagram import make_station
+from pinch_drake.rig import resolve
 from pinch_drake.station.sim import add_hand_and_object
+
+SMG_HAND = make_hand("smg")
 
 # The issue's ranges: base rotation, proximal, distal [rad].
 RANGES = [(-0.785, 0.785), (-1.396, 1.047), (-1.047, 1.396)]
@@ -49,7 +52,7 @@ def test_effort_limits_allow_10_N_at_the_tip_and_damping_is_stable():
 def test_tip_frame_is_the_centre_of_a_15_mm_tip_collision():
     builder = DiagramBuilder()
     plant, scene_graph, fingers, _, tips, _ = add_hand_and_object(
-        builder, load_scenario("sim_smg_cube"))
+        builder, load_scenario("sim_smg_cube"), SMG_HAND)
     inspector = scene_graph.model_inspector()
     for instance, tip in zip(fingers, tips):
         assert inspector.GetName(tip).endswith("tip")
@@ -65,7 +68,7 @@ def test_tip_frame_is_the_centre_of_a_15_mm_tip_collision():
 def test_spare_finger_is_welded_out_of_the_way():
     """F3 adds geometry but no state or actuator; its tip is far from the cube."""
     scenario = load_scenario("sim_smg_cube")
-    plant, *_ = add_hand_and_object(DiagramBuilder(), scenario)
+    plant, *_ = add_hand_and_object(DiagramBuilder(), scenario, SMG_HAND)
     assert plant.num_positions() == 6 + 7 and plant.num_actuated_dofs() == 6
     context = plant.CreateDefaultContext()
     spare = plant.GetFrameByName("tip_center", plant.GetModelInstanceByName("F3"))
@@ -117,7 +120,7 @@ def test_smg_cube_closes_the_grasp_in_sim():
 def test_smg_cube_runs_on_the_reference_station():
     """The KKT system is sized by the 6 joints; the tips stay on the cube; forces near f_d."""
     scenario = load_scenario("sim_smg_cube")
-    station = make_station(scenario, "reference")
+    station = make_station(resolve(scenario), "reference").diagram
     assert station.GetOutputPort("fingers.state_measured").size() == 12
     assert station.GetInputPort("fingers.torque_commanded").size() == 6
     log = simulate(scenario, duration=0.1, progress=False, station_kind="reference")

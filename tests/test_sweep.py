@@ -18,8 +18,8 @@ from pydrake.systems.analysis import Simulator
 from pinch_drake import contact_frames
 from pinch_drake.control.frame_error import ContactFrameError
 from pinch_drake.scenario import Scenario, ScenarioError
-from pinch_drake.station.convex import Cylinder
-from pinch_drake.station.object_model import load_object_model
+from pinch_drake.convex import Cylinder
+from pinch_drake.object_model import load_object_model
 from pinch_drake.sweep.polytope import mass_properties, random_hull, write_polytope
 from pinch_drake.sweep.spec import SIGMA_PER_MAE, WIDE_NETWORK_MAE_DEG, expand, load_spec
 

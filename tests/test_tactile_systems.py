@@ -7,7 +7,8 @@ import pytest
 from pydrake.common.value import AbstractValue
 
 from pinch_drake import contact_frames
-from pinch_drake.hand import NOMINAL_FINGER_Q, make_finger_plant, tip_frames
+from pinch_drake.hand import make_finger_plant, make_hand, tip_frames
+from pinch_drake.tactile.render import RenderConfig
 from pinch_drake.resources import ResourceError
 from pinch_drake.tactile.model import load_model
 from pinch_drake.tactile.pose import PoseRanges, normal_from_pose
@@ -15,13 +16,14 @@ from pinch_drake.tactile.process import process_frame
 from pinch_drake.tactile.render import NO_CONTACT, TacTipRenderer
 from pinch_drake.tactile.systems import (Status, TactileEstimator, TactileSensor, hertz_depth)
 
-Q = np.concatenate([NOMINAL_FINGER_Q, NOMINAL_FINGER_Q])
+HAND = make_hand("sim_finger")
+Q = HAND.nominal_q
 STATE = np.concatenate([Q, np.zeros(8)])
 POSE = np.array([1.5e-3, math.radians(4.0), math.radians(-3.0)])
 
 
 def R_HS(finger):
-    plant, instances = make_finger_plant()
+    plant, instances = make_finger_plant(HAND)
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, Q)
     return tip_frames(plant, instances)[finger].CalcPoseInWorld(context).rotation().matrix()
@@ -57,28 +59,29 @@ def frame(pose, seed=1):
 def test_sensor_renders_the_contact_pose_in_its_tip_frame(finger):
     n_S = normal_from_pose(*POSE[1:])
     n_H = R_HS(finger) @ n_S
-    t_x, t_y = contact_frames.tangents_from_normal(n_H, contact_frames.FINGER_Y[finger])
+    t_x, t_y = contact_frames.tangents_from_normal(n_H, HAND.finger_y[finger])
     frames = np.zeros(12)
     frames[6 * finger:6 * finger + 6] = np.concatenate([t_x, t_y])
     frames[6 * (1 - finger):6 * (1 - finger) + 6] = [1, 0, 0, 0, 1, 0]
     forces, distance = np.zeros(6), np.array([0.01, 0.01])
     forces[3 * finger:3 * finger + 3] = 4.0 * n_H
     distance[finger] = -2e-4
-    sensor = TactileSensor(finger, period=0.05, gel_modulus=2.5e5)
+    sensor = TactileSensor(HAND, finger, period=0.05, gel_modulus=2.5e5, seed=0,
+                           render=RenderConfig())
     context = sensor.CreateDefaultContext()
     for name, value in (("contact_frames", frames), ("contact_forces", forces),
                         ("signed_distance", distance), ("finger_state", STATE)):
         sensor.GetInputPort(name).FixValue(context, value)
     z, roll, pitch = sensor.contact_pose(context)
     assert np.allclose([roll, pitch], POSE[1:], atol=1e-9)
-    assert z == pytest.approx(hertz_depth(4.0, 2.5e5)) and 1.5e-3 < z < 2.5e-3  # f_d = 4 N
+    assert z == pytest.approx(hertz_depth(4.0, 2.5e5, HAND.tip_radius)) and 1.5e-3 < z < 2.5e-3  # f_d = 4 N
     distance[finger] = 1e-3  # lifted off: no contact whatever the force says
     sensor.GetInputPort("signed_distance").FixValue(context, distance)
     assert sensor.contact_pose(context)[0] == NO_CONTACT
 
 
 def test_estimator_contact_frame_follows_the_tip_kinematics():
-    estimator = TactileEstimator(0, StubModel(POSE))
+    estimator = TactileEstimator(HAND, 0, StubModel(POSE), period=0.1, range_margin=0.1)
     context = updated(estimator, frame(POSE))
     assert estimator.GetOutputPort("status").Eval(context)[0] == Status.OK
     assert estimator.GetOutputPort("contact").Eval(context)[0] == 1.0
@@ -86,11 +89,11 @@ def test_estimator_contact_frame_follows_the_tip_kinematics():
     t = estimator.GetOutputPort("contact_frame").Eval(context)
     n_H = R_HS(0) @ normal_from_pose(*POSE[1:])
     assert np.allclose(contact_frames.normal(t[:3], t[3:]), n_H)
-    assert abs(t[3:] @ contact_frames.FINGER_Y[0]) > 0.9  # t_y from the finger's base y
+    assert abs(t[3:] @ HAND.finger_y[0]) > 0.9  # t_y from the finger's base y
 
 
 def test_no_contact_holds_the_last_good_estimate():
-    estimator = TactileEstimator(0, StubModel(POSE))
+    estimator = TactileEstimator(HAND, 0, StubModel(POSE), period=0.1, range_margin=0.1)
     context = updated(estimator, frame(POSE))
     before = estimator.GetOutputPort("pose").Eval(context).copy()
     estimator.GetInputPort("image").FixValue(context, AbstractValue.Make(frame((NO_CONTACT, 0, 0))))
@@ -107,7 +110,7 @@ def test_no_contact_holds_the_last_good_estimate():
     ([np.nan, 0.0, 0.0], Status.NOT_FINITE),
 ])
 def test_bad_network_output_is_flagged_and_held(output, status):
-    estimator = TactileEstimator(0, StubModel(output))
+    estimator = TactileEstimator(HAND, 0, StubModel(output), period=0.1, range_margin=0.1)
     context = updated(estimator, frame(POSE))
     assert estimator.GetOutputPort("status").Eval(context)[0] == status
     assert estimator.GetOutputPort("estimate_held").Eval(context)[0] == 1.0
@@ -117,7 +120,7 @@ def test_bad_network_output_is_flagged_and_held(output, status):
 
 @pytest.mark.parametrize("value", [0, 255])
 def test_blank_or_saturated_frame_is_flagged(value):
-    estimator = TactileEstimator(0, StubModel(POSE))
+    estimator = TactileEstimator(HAND, 0, StubModel(POSE), period=0.1, range_margin=0.1)
     context = updated(estimator, np.full((270, 480), value, np.uint8))
     assert estimator.GetOutputPort("status").Eval(context)[0] == Status.BAD_FRAME
     assert estimator.GetOutputPort("estimate_held").Eval(context)[0] == 1.0
@@ -126,7 +129,7 @@ def test_blank_or_saturated_frame_is_flagged(value):
 @pytest.mark.parametrize("bad, message", [(np.zeros((270, 480), np.uint16), "dtype uint8"),
                                           (np.zeros((50, 80), np.uint8), "at least")])
 def test_wrong_frame_is_a_clear_error(bad, message):
-    estimator = TactileEstimator(0, StubModel(POSE))
+    estimator = TactileEstimator(HAND, 0, StubModel(POSE), period=0.1, range_margin=0.1)
     with pytest.raises(ValueError, match=message):
         updated(estimator, bad)
 
@@ -141,24 +144,27 @@ def test_builder_gives_the_contact_frames_contract_in_a_running_diagram():
     from pydrake.systems.framework import DiagramBuilder
 
     from pinch_drake.control import PinchController
+    from pinch_drake.rig import resolve
     from pinch_drake.scenario import load_scenario
-    from pinch_drake.simulation import set_initial_conditions
     from pinch_drake.station.sim import make_sim_station
-    from pinch_drake.tactile.systems import TactileConfig, add_tactile_contact_frames
+    from pinch_drake.tactile.systems import add_tactile_contact_frames
 
-    scenario = load_scenario("sim_cube")
+    scenario = load_scenario("sim_cube", ["tactile.estimator_period=0.05"])
+    rig = resolve(scenario)
     builder = DiagramBuilder()
-    station = builder.AddSystem(make_sim_station(scenario))
-    controller = builder.AddNamedSystem("controller", PinchController(scenario.controller))
-    frames = add_tactile_contact_frames(builder, station, TactileConfig(estimator_period=0.05))
-    builder.Connect(station.GetOutputPort("fingers.state_measured"),
+    station = make_sim_station(rig)
+    builder.AddSystem(station.diagram)
+    controller = builder.AddNamedSystem("controller", PinchController(scenario.controller,
+                                                                      rig.hand))
+    frames = add_tactile_contact_frames(builder, station, rig)
+    builder.Connect(station.port("fingers.state_measured"),
                     controller.GetInputPort("finger_state"))
     builder.Connect(frames, controller.GetInputPort("contact_frames"))
     builder.Connect(controller.GetOutputPort("joint_torques"),
-                    station.GetInputPort("fingers.torque_commanded"))
+                    station.diagram.GetInputPort("fingers.torque_commanded"))
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
+    station.set_initial_state(simulator.get_mutable_context())
     simulator.AdvanceTo(0.12)
     context = simulator.get_context()
     value = frames.Eval(frames.get_system().GetMyContextFromRoot(context))
@@ -166,20 +172,18 @@ def test_builder_gives_the_contact_frames_contract_in_a_running_diagram():
     for finger in range(2):
         t_x, t_y = value[6 * finger:6 * finger + 3], value[6 * finger + 3:6 * finger + 6]
         assert np.isclose(t_x @ t_y, 0.0, atol=1e-9) and np.isclose(t_x @ t_x, 1.0)
-        assert t_y @ contact_frames.FINGER_Y[finger] > 0.9
+        assert t_y @ HAND.finger_y[finger] > 0.9
         estimator = diagram.GetSubsystemByName(f"tactile_estimator{finger + 1}")
         estimator_context = estimator.GetMyContextFromRoot(context)
         assert estimator.GetOutputPort("contact").Eval(estimator_context)[0] == 1.0  # it touches
         assert estimator.GetOutputPort("e_ssim").Eval(estimator_context)[0] > 0.2
 
 
-def test_builder_rejects_a_wrong_weights_list():
-    from pydrake.systems.framework import DiagramBuilder
+def test_a_wrong_weights_list_is_rejected_naming_the_field():
+    from pinch_drake.scenario import ScenarioError, load_scenario
 
-    from pinch_drake.tactile.systems import TactileConfig, add_tactile_contact_frames
-
-    with pytest.raises(ValueError, match="two files"):
-        add_tactile_contact_frames(DiagramBuilder(), None, TactileConfig(weights=["a.pt"]))
+    with pytest.raises(ScenarioError, match="tactile.weights: needs two files"):
+        load_scenario("sim_cube_tactile", ["tactile.weights=[a.pt]"])
 
 
 def test_bundled_weights_load_by_name():

@@ -6,8 +6,9 @@ import sys
 
 import numpy as np
 
+from pinch_drake.command_line import (add_scenario_argument, check_outputs,
+                                      load_scenario_argument, positive_number, positive_seconds)
 from pinch_drake.output import EXIT_FAILED, UserError, write_atomically, write_json
-from pinch_drake.scenario import load_scenario
 
 
 def _summary(report: dict) -> str:
@@ -40,9 +41,8 @@ def cmd_verify_passivity(args) -> int:
     from pinch_drake.analysis.passivity import verify_passivity
     from pinch_drake.simulation import SimulationError
 
-    scenario = load_scenario(args.scenario)
-    if args.duration is not None and not args.duration > 0:
-        raise UserError(f"--duration: must be > 0 s, got {args.duration}")
+    scenario = load_scenario_argument(args)
+    check_outputs(args)
     try:
         result = verify_passivity(scenario, args.station, args.duration)
     except SimulationError as e:
@@ -64,37 +64,14 @@ def _write_results(args, result, summary: str, plot) -> None:
         write_atomically(args.plot, lambda tmp: plot(result, tmp))
 
 
-def equilibrium_shift(baseline, perturbed) -> dict:
-    """How far the error moved the equilibrium: object pose and tip centres at the runs' ends."""
-    from pinch_drake.analysis.equilibrium import tip_positions
-    from pinch_drake.hand import scenario_hand
-    from pinch_drake.station.sim import analysis_plant
-
-    poses = []
-    for log in (baseline, perturbed):
-        plant, _ = analysis_plant(log.scenario)
-        context = plant.CreateDefaultContext()
-        plant.SetPositionsAndVelocities(context, log.signals["plant_state"][:, -1])
-        poses.append(plant.GetBodyByName("object").EvalPoseInWorld(context))
-    tips = [tip_positions(log.signals["finger_state"][:, -1:], scenario_hand(log.scenario))[:, 0]
-            for log in (baseline, perturbed)]
-    turn = poses[0].rotation().InvertAndCompose(poses[1].rotation()).ToAngleAxis().angle()
-    return {"object_position_mm": 1e3 * float(np.linalg.norm(
-                poses[1].translation() - poses[0].translation())),
-            "object_rotation_deg": float(np.degrees(turn)),
-            "tip_positions_mm": (1e3 * np.linalg.norm((tips[1] - tips[0]).reshape(2, 3),
-                                                      axis=1)).tolist()}
-
-
 def cmd_frame_error(args) -> int:
     import copy
 
     from pinch_drake.analysis.passivity import verify_passivity
     from pinch_drake.simulation import SimulationError
 
-    scenario = load_scenario(args.scenario)
-    if args.duration is not None and not args.duration > 0:
-        raise UserError(f"--duration: must be > 0 s, got {args.duration}")
+    scenario = load_scenario_argument(args)
+    check_outputs(args)
     if not all(abs(e) < 90 for e in args.errors_deg):
         raise UserError(f"--errors-deg: need angles within +-90 deg, got {args.errors_deg}")
     baseline = copy.deepcopy(scenario)
@@ -108,6 +85,8 @@ def cmd_frame_error(args) -> int:
     except SimulationError as e:
         print(f"FAIL: {scenario.name}: {e}; no results written", file=sys.stderr)
         return EXIT_FAILED
+    from pinch_drake.analysis.metrics import equilibrium_shift
+
     shift = equilibrium_shift(results[0].log, results[1].log)
     for label, result in zip(("without error", f"with errors {args.errors_deg} deg"), results):
         print(f"[{label}]")
@@ -196,7 +175,8 @@ def cmd_perturbation(args) -> int:
     from pinch_drake.analysis.perturbation import run_perturbation, with_perturbation
     from pinch_drake.simulation import SimulationError
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario_argument(args)
+    check_outputs(args)
     config = _perturbation_from_args(scenario, args)
     where = f"{scenario.name} with the command's pulses"
     with_perturbation(scenario, config, where)  # bad fields: one-line errors before any run
@@ -246,12 +226,10 @@ def cmd_payload(args) -> int:
     from pinch_drake.analysis.payload import PayloadConfig, run_payload
     from pinch_drake.simulation import SimulationError
 
-    scenario = load_scenario(args.scenario)
-    for flag, value in (("--settle", args.settle), ("--duration", args.duration),
-                        ("--max-drop", args.max_drop), ("--tolerance", args.tolerance),
-                        *(("--fd", f) for f in args.fd)):
-        if not value > 0:
-            raise UserError(f"{flag}: must be > 0, got {value}")
+    scenario = load_scenario_argument(args)
+    check_outputs(args, plot=None)
+    if not args.max_drop > 0:
+        raise UserError(f"--max-drop: must be > 0 mm (inf: no limit), got {args.max_drop}")
     config = PayloadConfig(settle=args.settle, duration=args.duration,
                            max_drop=1e-3 * args.max_drop, tolerance=args.tolerance,
                            finger_gravity=args.finger_gravity)
@@ -270,10 +248,11 @@ def cmd_payload(args) -> int:
 def add_commands(subparsers) -> None:
     verify = subparsers.add_parser(
         "verify-passivity", help="check dV/dt = -W and the equilibrium on a run (appendix)")
-    verify.add_argument("scenario", help="a scenario YAML file or a bundled name")
+    add_scenario_argument(verify)
     verify.add_argument("--station", choices=("reference", "sim"), default="reference",
                         help="the paper's rigid model (default) or the contact simulation")
-    verify.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
+    verify.add_argument("--duration", type=positive_seconds,
+                        help="simulated seconds (default: the scenario's)")
     verify.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     verify.add_argument("--plot", metavar="FILE", help="plot V, W, e(t) and the equilibrium")
     verify.set_defaults(run=cmd_verify_passivity)
@@ -283,15 +262,14 @@ def add_commands(subparsers) -> None:
     frame_error = experiments.add_parser(
         "frame-error", help="contact-orientation errors: equilibria with and without (Fig. "
                             "sysfp090err)")
-    frame_error.add_argument("scenario", nargs="?", default="sim_trapezoid",
-                             help="a scenario YAML file or a bundled name (default: sim_trapezoid)")
+    add_scenario_argument(frame_error, default="sim_trapezoid")
     frame_error.add_argument("--errors-deg", type=float, nargs=2, default=[-30.0, -15.0],
                              metavar=("E1", "E2"),
                              help="error of each measured contact surface, about its t_y "
                                   "(default: -30 -15, the paper's, which make the prism look "
                                   "like a cube)")
     frame_error.add_argument("--station", choices=("reference", "sim"), default="reference")
-    frame_error.add_argument("--duration", type=float, help="simulated seconds per run")
+    frame_error.add_argument("--duration", type=positive_seconds, help="simulated seconds per run")
     frame_error.add_argument("--json", metavar="FILE", help="write both runs' figures as JSON")
     frame_error.add_argument("--plot", metavar="FILE", help="draw the two equilibria overlaid")
     frame_error.set_defaults(run=cmd_frame_error)
@@ -299,8 +277,7 @@ def add_commands(subparsers) -> None:
     perturbation = experiments.add_parser(
         "perturbation", help="pushes on a finger of a settled grasp and its recovery (Fig. "
                              "perturbation; sim station)")
-    perturbation.add_argument("scenario", nargs="?", default="grasp_cube",
-                              help="a scenario YAML file or a bundled name (default: grasp_cube)")
+    add_scenario_argument(perturbation, default="grasp_cube")
     perturbation.add_argument(
         "--pulses", nargs="+", metavar="START:NEWTONS:SECONDS",
         help="the pushes (default: the scenario's perturbation block, else two like the "
@@ -310,9 +287,9 @@ def add_commands(subparsers) -> None:
     perturbation.add_argument("--finger", type=int, choices=(1, 2),
                               help="the finger pushed (default: 2, the paper's right finger)")
     perturbation.add_argument("--body", help="the finger link pushed (default: its tip link)")
-    perturbation.add_argument("--recovery-timeout", type=float, metavar="S",
+    perturbation.add_argument("--recovery-timeout", type=positive_seconds, metavar="S",
                               help="how soon after a push the joints must be still (default 5)")
-    perturbation.add_argument("--duration", type=float,
+    perturbation.add_argument("--duration", type=positive_seconds,
                               help="simulated seconds (default: the last push's end plus the "
                                    "recovery time-out)")
     perturbation.add_argument("--json", metavar="FILE", help="write the figures as JSON")
@@ -322,20 +299,19 @@ def add_commands(subparsers) -> None:
 
     payload = experiments.add_parser(
         "payload", help="the heaviest object held with gravity on, bisecting its mass")
-    payload.add_argument("scenario", nargs="?", default="sim_cube",
-                         help="a scenario YAML file or a bundled name (default: sim_cube)")
-    payload.add_argument("--fd", type=float, nargs="+", default=[4.0, 10.0], metavar="N",
+    add_scenario_argument(payload, default="sim_cube")
+    payload.add_argument("--fd", type=positive_number, nargs="+", default=[4.0, 10.0], metavar="N",
                          help="grasp forces f_d to try (default: 4 10, the paper's simulation "
                               "and hardware)")
-    payload.add_argument("--settle", type=float, default=5.0,
+    payload.add_argument("--settle", type=positive_seconds, default=5.0,
                          help="simulated seconds of the gravity-free grasp the trials start "
                               "from (default 5)")
-    payload.add_argument("--duration", type=float, default=5.0,
+    payload.add_argument("--duration", type=positive_seconds, default=5.0,
                          help="simulated seconds per trial, gravity on (default 5)")
     payload.add_argument("--max-drop", type=float, default=10.0, metavar="MM",
                          help="how far the object may sink and still count as held (default "
                               "10 mm; inf: slip and lost contact only)")
-    payload.add_argument("--tolerance", type=float, default=0.05,
+    payload.add_argument("--tolerance", type=positive_number, default=0.05,
                          help="stop when the lightest failure is within this fraction of the "
                               "heaviest hold (default 0.05)")
     payload.add_argument("--finger-gravity", action="store_true",

@@ -8,9 +8,9 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from pinch_drake.hand import make_finger_plant, scenario_hand, tip_frames
-from pinch_drake.scenario import Scenario
-from pinch_drake.station.sim import analysis_plant
+from pydrake.multibody.plant import MultibodyPlant
+
+from pinch_drake.rig import Rig
 
 
 class DissipationMeter(LeafSystem):
@@ -22,18 +22,18 @@ class DissipationMeter(LeafSystem):
 
     W_joint = sum_j k_vj q_j'^2 and W_spin = sum_i K_s (c1c2 . w_rel_i)^2, the two terms of W in
     the appendix (w_rel_i = w_ti - w_o). Inputs: ``joint_torques`` u, ``finger_state``
-    [q1; q2; v1; v2], ``contact_points`` [c_1; c_2] and the station's ``plant_state`` (for w_o).
+    [q1; q2; v1; v2], ``contact_points`` [c_1; c_2] and the station's ``plant_state`` (for w_o,
+    in the layout of ``station_plant``, Station.plant).
     """
 
-    def __init__(self, scenario: Scenario, period: float = 0.0):
+    def __init__(self, rig: Rig, station_plant: MultibodyPlant, period: float):
         super().__init__()
-        self._plant, instances = make_finger_plant(scenario_hand(scenario))
+        kinematics, scenario = rig.hand.kinematics, rig.scenario
+        self._plant, self._tips = kinematics.plant, kinematics.tip_frames
         n = self._n = self._plant.num_positions()
-        self._tips = tip_frames(self._plant, instances)
         self._context = self._plant.CreateDefaultContext()
         self._K_s = scenario.contact.spin_friction
         self._K_v = np.tile(np.asarray(scenario.controller.K_v, dtype=float), 2)
-        station_plant, _ = analysis_plant(scenario)
         body = station_plant.GetBodyByName("object")
         w0 = station_plant.num_positions() + body.floating_velocities_start_in_v()
         self._w_o = slice(w0, w0 + 3)

@@ -11,20 +11,12 @@ import dataclasses as dc
 import numpy as np
 
 from pinch_drake import contact_frames
-from pinch_drake.hand import SIM_HAND, Hand, make_finger_plant, tip_frames
+from pinch_drake.hand import Hand
 
 
-def tip_positions(finger_state: np.ndarray, hand: Hand = SIM_HAND) -> np.ndarray:
+def tip_positions(finger_state: np.ndarray, hand: Hand) -> np.ndarray:
     """Tip-centre positions (6 x T, [p_t1; p_t2]) from logged [q1; q2; v1; v2] (4n x T)."""
-    plant, instances = make_finger_plant(hand)
-    frames = tip_frames(plant, instances)
-    context = plant.CreateDefaultContext()
-    out = np.empty((6, finger_state.shape[1]))
-    for k in range(finger_state.shape[1]):
-        plant.SetPositions(context, finger_state[:hand.num_joints, k])
-        out[:3, k] = frames[0].CalcPoseInWorld(context).translation()
-        out[3:, k] = frames[1].CalcPoseInWorld(context).translation()
-    return out
+    return hand.kinematics.tip_positions(finger_state)
 
 
 def _unit(x: np.ndarray) -> np.ndarray:
@@ -48,7 +40,7 @@ class EquilibriumSeries:
     beta_residual_phi_deg: np.ndarray
 
 
-def equilibrium_series(signals: dict, f_d: float, hand: Hand = SIM_HAND) -> EquilibriumSeries:
+def equilibrium_series(signals: dict, f_d: float, hand: Hand) -> EquilibriumSeries:
     """Evaluates the three conditions on logged signals of a closed-loop run of ``hand``."""
     p_t = tip_positions(signals["finger_state"], hand)
     t1t2 = _unit(p_t[3:] - p_t[:3])

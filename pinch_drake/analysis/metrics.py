@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pinch_drake.analysis.equilibrium import equilibrium_series
-from pinch_drake.hand import scenario_hand
+from pinch_drake.analysis.equilibrium import equilibrium_series, tip_positions
 from pinch_drake import contact_frames
 from pinch_drake.simulation import SimulationLog
-from pinch_drake.station.sim import analysis_plant
 
 CONTACT_LOSS_TIME = 0.01  # s without force on a tip that counts as a lost contact
 SLIP_SPEED = 1e-3  # m/s: a loaded tip sliding on the object faster than this for SLIP_TIME slips
@@ -29,7 +27,7 @@ def criteria(log: SimulationLog, eq=None) -> dict[str, np.ndarray]:
     """Per criterion of the scenario's ``convergence`` block: does it hold at each sample?"""
     c = log.scenario.convergence
     eq = eq or equilibrium_series(log.signals, log.scenario.controller.f_d,
-                                  scenario_hand(log.scenario))
+                                  log.rig.hand)
     joint_speed = np.max(np.abs(_joint_velocities(log)), axis=0)
     w, v = log.signals["object_velocity"][:3], log.signals["object_velocity"][3:]
     return {
@@ -93,9 +91,9 @@ def slip_speed(log: SimulationLog, k: int = -1) -> list[float]:
 def slip_speeds(log: SimulationLog, samples=None) -> np.ndarray:
     """``slip_speed`` at each of ``samples`` (default: all), 2 x K, from the plant's state."""
     samples = np.arange(log.t.size) if samples is None else np.asarray(samples)
-    plant, fingers = analysis_plant(log.scenario)
+    plant, fingers = log.plant, log.fingers
     context = plant.CreateDefaultContext()
-    bodies = [plant.GetBodyByName(scenario_hand(log.scenario).tip_body, f) for f in fingers]
+    bodies = [plant.GetBodyByName(log.rig.hand.tip_body, f) for f in fingers]
     bodies.append(plant.GetBodyByName("object"))
     dv = np.empty((2, 3, samples.size))
     for j, k in enumerate(samples):
@@ -174,7 +172,7 @@ def settle_time(t: np.ndarray, met: np.ndarray) -> float | None:
 
 def compute_metrics(log: SimulationLog) -> dict:
     """The JSON figures of issue #2 (names are a contract)."""
-    eq = equilibrium_series(log.signals, log.scenario.controller.f_d, scenario_hand(log.scenario))
+    eq = equilibrium_series(log.signals, log.scenario.controller.f_d, log.rig.hand)
     each = criteria(log, eq)
     met = np.logical_and.reduce(list(each.values()))
     start = 1  # the first sample precedes the first contact solve
@@ -204,3 +202,21 @@ def compute_metrics(log: SimulationLog) -> dict:
         "measured_frame_error_deg": frame_errors_deg(log),
         **phases,
     }
+
+
+def equilibrium_shift(baseline, perturbed) -> dict:
+    """How far the error moved the equilibrium: object pose and tip centres at the runs' ends."""
+    poses = []
+    for log in (baseline, perturbed):
+        plant = log.plant
+        context = plant.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(context, log.signals["plant_state"][:, -1])
+        poses.append(plant.GetBodyByName("object").EvalPoseInWorld(context))
+    tips = [tip_positions(log.signals["finger_state"][:, -1:], log.rig.hand)[:, 0]
+            for log in (baseline, perturbed)]
+    turn = poses[0].rotation().InvertAndCompose(poses[1].rotation()).ToAngleAxis().angle()
+    return {"object_position_mm": 1e3 * float(np.linalg.norm(
+                poses[1].translation() - poses[0].translation())),
+            "object_rotation_deg": float(np.degrees(turn)),
+            "tip_positions_mm": (1e3 * np.linalg.norm((tips[1] - tips[0]).reshape(2, 3),
+                                                      axis=1)).tolist()}

@@ -21,7 +21,8 @@ from pinch_drake.analysis.equilibrium import EquilibriumSeries, equilibrium_seri
 from pinch_drake.analysis.storage import (contact_elastic_energy, contact_energy_bound,
                                           storage_function)
 from pinch_drake.control import PinchController
-from pinch_drake.hand import Hand, scenario_hand
+from pinch_drake.hand import Hand
+from pinch_drake.rig import resolve
 from pinch_drake.scenario import ControllerConfig, Scenario, ScenarioError
 from pinch_drake.simulation import SimulationLog, simulate
 from pinch_drake.station.reference import station_state_from_plant_state
@@ -92,7 +93,7 @@ def check_passivity(log: SimulationLog, linearization=None) -> PassivityResult:
     """
     scenario, kind = log.scenario, log.station_kind
     energy = energy_series(log)
-    eq = equilibrium_series(log.signals, scenario.controller.f_d, scenario_hand(scenario))
+    eq = equilibrium_series(log.signals, scenario.controller.f_d, log.rig.hand)
     V0 = float(energy.V[0])
     dVdt = np.diff(energy.V) / np.diff(energy.t)
     stored = energy.V + energy.contact_elastic  # what the balance conserves but for W and D_c
@@ -189,14 +190,14 @@ def verify_passivity(scenario: Scenario, station_kind: str = "reference",
         scenario = copy.deepcopy(scenario)
         scenario.controller.control_period = 0.0
     log = simulate(scenario, duration, progress=progress, station_kind=station_kind,
-                   controller=make_controller(scenario.controller, scenario_hand(scenario)),
+                   controller=make_controller(scenario.controller, resolve(scenario).hand),
                    meter=True)
     linearization = None
     if station_kind == "reference":
         from pinch_drake.analysis.linearization import linearize_at_equilibrium
 
-        x = station_state_from_plant_state(log.scenario, log.signals["plant_state"][:, -1])
-        linearization = linearize_at_equilibrium(log.scenario, x,
+        x = station_state_from_plant_state(log.rig, log.signals["plant_state"][:, -1])
+        linearization = linearize_at_equilibrium(log.rig, x,
                                                  log.signals["rolling_angles"][:, -1],
                                                  make_controller)
     return check_passivity(log, linearization)

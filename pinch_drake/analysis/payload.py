@@ -23,11 +23,10 @@ from pydrake.math import RollPitchYaw
 
 from pinch_drake.analysis.metrics import (_joint_velocities, compute_metrics, contact_lost_at,
                                           slip_figures)
-from pinch_drake.hand import scenario_hand
 from pinch_drake.scenario import Scenario, validate
 from pinch_drake.simulation import SimulationError, SimulationLog, simulate
-from pinch_drake.station.object_model import load_object_model
-from pinch_drake.station.sim import GRAVITY, analysis_plant
+from pinch_drake.object_model import load_object_model
+from pinch_drake.station.sim import GRAVITY
 
 SINK_WINDOW = 1.0  # s at the end of a trial over which its sinking speed is measured
 
@@ -66,13 +65,13 @@ def settled_grasp(scenario: Scenario, f_d: float, config: PayloadConfig = Payloa
     free = copy.deepcopy(scenario)
     free.gravity, free.controller.f_d = False, f_d
     log = simulate(free, duration=config.settle, progress=False)
-    plant, _ = analysis_plant(log.scenario)
+    plant = log.plant
     context = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(context, log.signals["plant_state"][:, -1])
     pose = plant.GetBodyByName("object").EvalPoseInWorld(context)
     start = copy.deepcopy(log.scenario)
     start.phases = None
-    start.initial.q = log.signals["finger_state"][:scenario_hand(scenario).num_joints, -1].tolist()
+    start.initial.q = log.signals["finger_state"][:log.rig.hand.num_joints, -1].tolist()
     start.initial.tip_jitter = start.initial.object_jitter_deg = 0.0
     start.object.position = pose.translation().tolist()
     start.object.rpy_deg = np.degrees(RollPitchYaw(pose.rotation()).vector()).tolist()
@@ -92,7 +91,7 @@ def heavy_scenario(scenario: Scenario, mass: float, f_d: float,
 
 def _object_height(log: SimulationLog) -> np.ndarray:
     """The object centre's height [m] along -gravity (hand z), from the plant's state."""
-    plant, _ = analysis_plant(log.scenario)
+    plant = log.plant
     start = plant.GetBodyByName("object").floating_positions_start()
     return log.signals["plant_state"][start + 6]  # q = [quaternion (wxyz); p]
 

@@ -16,8 +16,7 @@ import numpy as np
 
 from pinch_drake.analysis.equilibrium import equilibrium_series
 from pinch_drake.analysis.metrics import (_joint_velocities, compute_metrics, contact_lost_at,
-                                          criteria, slip_figures)
-from pinch_drake.hand import scenario_hand
+                                          criteria, equilibrium_shift, slip_figures)
 from pinch_drake.scenario import (PerturbationConfig, PulseConfig, Scenario, ScenarioError,
                                   validate)
 from pinch_drake.simulation import SimulationLog, simulate
@@ -124,7 +123,7 @@ def _recovery(log: SimulationLog, pulses: list[PulseConfig], threshold: float,
                     "direction": (np.asarray(pulse.direction) / np.linalg.norm(pulse.direction))
                     .tolist(),
                     "finger": pulse.finger,
-                    "body": pulse.body or scenario_hand(log.scenario).tip_body,
+                    "body": pulse.body or log.rig.hand.tip_body,
                     "peak_joint_speed": float(speed[during].max()) if during.any() else None,
                     "recovery_time_s": recovery,
                     "broke_grasp": broke,
@@ -137,12 +136,10 @@ def perturbation_report(log: SimulationLog) -> dict:
     pulse its recovery, the equilibrium just before the first and at the end, lost contacts
     from the grasp's start, slip and the friction ratio from the first pulse on, and the core
     metrics."""
-    from pinch_drake.analysis.commands import equilibrium_shift
-
     scenario = log.scenario
     pulses = scenario.perturbation.pulses
     c = scenario.convergence
-    eq = equilibrium_series(log.signals, scenario.controller.f_d, scenario_hand(scenario))
+    eq = equilibrium_series(log.signals, scenario.controller.f_d, log.rig.hand)
     met = criteria(log, eq)
     metrics = compute_metrics(log)
     grasp_start = metrics.get("phase_switch_time_s") or 0.0
@@ -223,7 +220,7 @@ def plot_perturbation(result: PerturbationResult, path: str) -> None:
     axes[1].axhline(report["recovery_threshold_rad_s"], color="k", ls=":", lw=0.8,
                     label="recovered below")
     axes[1].set_ylabel("joint speed [rad/s]")
-    eq = equilibrium_series(log.signals, log.scenario.controller.f_d, scenario_hand(log.scenario))
+    eq = equilibrium_series(log.signals, log.scenario.controller.f_d, log.rig.hand)
     axes[2].plot(t[1:], eq.grasp_force[0, 1:], label="$|f_1|$ (contact results)")
     axes[2].plot(t[1:], eq.grasp_force[1, 1:], "--", label="$|f_2|$ (contact results)")
     axes[2].axhline(log.scenario.controller.f_d, color="k", ls=":", lw=0.8, label="$f_d$")

@@ -107,12 +107,11 @@ def plot_equilibria(logs, labels, path: str) -> None:
     finger links, tip circles, the object's outline and the lines t1t2 and c1c2."""
     from matplotlib.patches import Circle, Polygon
 
-    from pinch_drake.station.object_model import load_object_model
-    from pinch_drake.station.sim import analysis_plant
+    from pinch_drake.object_model import load_object_model
 
     fig, ax = plt.subplots(figsize=(7, 5))
     for log, label, color in zip(logs, labels, ("tab:brown", "tab:gray", "tab:blue")):
-        plant, fingers = analysis_plant(log.scenario)
+        plant, fingers = log.plant, log.fingers
         context = plant.CreateDefaultContext()
         plant.SetPositionsAndVelocities(context, log.signals["plant_state"][:, -1])
         X_HB = plant.GetBodyByName("object").EvalPoseInWorld(context)

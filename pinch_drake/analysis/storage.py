@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 from pinch_drake.analysis.equilibrium import tip_positions
-from pinch_drake.hand import scenario_hand
 from pinch_drake.simulation import SimulationLog
-from pinch_drake.station.sim import RIGID_POINT_STIFFNESS, analysis_plant
+from pinch_drake.station.sim import RIGID_POINT_STIFFNESS
 
 
 def kinetic_energy(log: SimulationLog) -> np.ndarray:
     """1/2 v^T M(q) v of the whole plant (fingers with reflected rotor inertia, and object)."""
-    plant, _ = analysis_plant(log.scenario)
+    plant = log.plant
     context = plant.CreateDefaultContext()
     x = log.signals["plant_state"]
     nq = plant.num_positions()
@@ -35,7 +34,7 @@ def kinetic_energy(log: SimulationLog) -> np.ndarray:
 def storage_function(log: SimulationLog) -> np.ndarray:
     """V(t) of the appendix along the logged run."""
     c = log.scenario.controller
-    p_t = tip_positions(log.signals["finger_state"], scenario_hand(log.scenario))
+    p_t = tip_positions(log.signals["finger_state"], log.rig.hand)
     phi1, phi2, psi1, psi2 = log.signals["rolling_angles"]
     phi, psi = phi2 - phi1, psi1 - psi2
     potential = (c.f_d * np.linalg.norm(p_t[3:] - p_t[:3], axis=0)

@@ -8,7 +8,7 @@ import enum
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from pinch_drake.hardware.protocol import MODE_HOLD, MODE_POSITION, MODE_TORQUE
+from pinch_drake.control.modes import MODE_HOLD, MODE_POSITION, MODE_TORQUE
 from pinch_drake.scenario import PhasesConfig
 
 
@@ -33,7 +33,7 @@ class GraspPhaseLogic(LeafSystem):
     """Closing -> grasping on both contact flags; back to closing when a contact is lost.
 
     Inputs ``contact`` [c1, c2] (1: touching; TactileEstimator ``contact`` outputs or
-    TruthContactFlags) and ``finger_state`` [q; v]. Outputs ``mode`` (hardware.protocol MODE_*:
+    TruthContactFlags) and ``finger_state`` [q; v]. Outputs ``mode`` (control.modes MODE_*:
     POSITION while closing, TORQUE while grasping, HOLD where the joints were when a closing
     found no contact on both tips within ``config.closing_timeout`` s), ``position_commanded``
     (while closing: from ``start_q``, or from where the joints were when a closing restarts,

@@ -8,7 +8,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from pinch_drake import contact_frames
 from pinch_drake.control import step_kernel
-from pinch_drake.hand import SIM_HAND, Hand, make_finger_plant, tip_frames
+from pinch_drake.hand import Hand
 from pinch_drake.scenario import ControllerConfig
 
 
@@ -36,21 +36,20 @@ class PinchController(LeafSystem):
     at every state where condition 1 holds. Output ``controller_frames`` gives them (zeros while
     not enabled, when the measured frames are not read).
 
-    ``hand`` gives the kinematics (pinch_drake.hand; ``scenario_hand(scenario)``) and the joint
-    count n per finger, so ``config.K_v`` has n gains and the state ports 4 n entries. The
+    ``hand`` gives the kinematics (pinch_drake.hand; a Rig's ``hand``) and the joint count n per
+    finger, so ``config.K_v`` has n gains and the state ports 4 n entries. The
     attribute ``plant`` is the fingers' MultibodyPlant and ``tip_frames`` its tip-centre frames;
     each step runs compiled (control.step_kernel) on the kinematic chains read from them.
     """
 
-    def __init__(self, config: ControllerConfig, hand: Hand = SIM_HAND):
+    def __init__(self, config: ControllerConfig, hand: Hand):
         super().__init__()
         if len(config.K_v) != hand.joints_per_finger:
             raise ValueError(f"controller.K_v needs {hand.joints_per_finger} per-joint gains for "
                              f"hand {hand.name}, got {len(config.K_v)}")
         self.hand = hand
-        self.plant, instances = make_finger_plant(hand)
+        self.plant, self.tip_frames = hand.kinematics.plant, hand.kinematics.tip_frames
         n = self._n = hand.num_joints
-        self.tip_frames = tip_frames(self.plant, instances)
         self._chains = step_kernel.tip_chains(self.plant, self.tip_frames)
         self._params = step_kernel.params(config.f_d, config.r, hand.tangent_reference,
                                           np.tile(np.asarray(config.K_v, dtype=float), 2))

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import time
 
 import numpy as np
 
+from pinch_drake.command_line import add_scenario_argument, load_scenario_argument
 from pinch_drake.output import EXIT_FAILED, UserError, write_json
 
 FIRST_STATUS_TIMEOUT = 10.0  # s the controller waits for the hand
@@ -15,7 +17,7 @@ FIRST_STATUS_TIMEOUT = 10.0  # s the controller waits for the hand
 
 def add_commands(sub) -> None:
     def common(p, what):
-        p.add_argument("scenario", help="a scenario YAML file or a bundled name (e.g. sim_cube)")
+        add_scenario_argument(p)
         p.add_argument("--lcm-url", help="LCM URL (default: the hardware config's lcm_url)")
         p.add_argument("--duration", type=float, default=10.0,
                        help="seconds of hand (simulated) time to run (default 10)")
@@ -50,12 +52,11 @@ def _setup(args):
 
     from pinch_drake.hardware.config import load_hardware_config
     from pinch_drake.hardware.realtime import use_real_time_scheduling
-    from pinch_drake.scenario import load_scenario
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario_argument(args)
     config = load_hardware_config(args.hardware_config)
-    if not args.duration > 0:
-        raise UserError(f"--duration: must be > 0 s, got {args.duration}")
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise UserError(f"--duration: must be a finite duration > 0 s, got {args.duration}")
     if not 0 < args.real_time_rate <= 1:
         raise UserError(f"--real-time-rate: must be in (0, 1], got {args.real_time_rate}")
     url = args.lcm_url or config.lcm_url
@@ -113,23 +114,25 @@ def wait_for_status(lcm, channel: str, names, timeout: float):
 def cmd_hardware(args) -> int:
     from pydrake.systems.analysis import Simulator
 
-    from pinch_drake.hand import make_finger_plant, scenario_hand
     from pinch_drake.hardware.controller import build_hardware_controller, start_from_status
     from pinch_drake.hardware.realtime import run_real_time
-    from pinch_drake.station.hardware import joint_names
+    from pinch_drake.hardware.station import joint_names
+    from pinch_drake.rig import resolve
 
     scenario, config, lcm = _setup(args)
-    diagram = build_hardware_controller(scenario, lcm, config)
+    rig = resolve(scenario)
+    loop = build_hardware_controller(rig, lcm, config)
+    diagram = loop.diagram
     simulator = Simulator(diagram)
     stop = _stop_on_signals()
-    names = joint_names(*make_finger_plant(scenario_hand(scenario)))
+    names = joint_names(rig.hand.kinematics.plant, rig.hand.kinematics.instances)
     first = wait_for_status(lcm, config.status_channel, names, FIRST_STATUS_TIMEOUT)
     if first is None:
         print(f"pinch-drake: no valid hand status on {config.status_channel} "
               f"({lcm.get_lcm_url()}) within {FIRST_STATUS_TIMEOUT:g} s; nothing was commanded",
               file=sys.stderr)
         return EXIT_FAILED
-    start_from_status(diagram, simulator.get_mutable_context(), first)
+    start_from_status(loop, simulator.get_mutable_context(), first)
     timing = run_real_time(simulator, scenario.controller.control_period, args.duration,
                            args.real_time_rate, should_stop=lambda: bool(stop))
     context = simulator.get_context()
@@ -167,26 +170,24 @@ def hardware_summary(r: dict) -> str:
 
 
 def cmd_fake_hand(args) -> int:
-    from pydrake.systems.analysis import Simulator
-
     from pinch_drake.analysis.metrics import compute_metrics
-    from pinch_drake.cli import _summary
+    from pinch_drake.analysis.summary import simulation_summary
     from pinch_drake.hardware.fake_hand import build_fake_hand, fake_hand_scenario, reserve_logs
     from pinch_drake.hardware.realtime import run_real_time
+    from pinch_drake.rig import resolve
     from pinch_drake.scenario import perturbed
-    from pinch_drake.simulation import set_initial_conditions
+    from pinch_drake.simulation import make_simulator
 
     scenario, config, lcm = _setup(args)
     scenario = fake_hand_scenario(perturbed(scenario), config)
-    diagram = build_fake_hand(scenario, lcm, config)
-    simulator = Simulator(diagram)
-    set_initial_conditions(diagram, simulator.get_mutable_context(), scenario)
-    reserve_logs(diagram, simulator.get_mutable_context(), args.duration)
+    loop = build_fake_hand(resolve(scenario), lcm, config)
+    simulator = make_simulator(loop)
+    reserve_logs(loop, simulator.get_mutable_context(), args.duration)
     stop = _stop_on_signals()
     start = time.perf_counter()
     timing = run_real_time(simulator, scenario.controller.control_period, args.duration,
                            args.real_time_rate, should_stop=lambda: bool(stop))
-    log = fake_hand_log(diagram, simulator.get_context(), scenario, time.perf_counter() - start)
+    log = fake_hand_log(loop, simulator.get_context(), time.perf_counter() - start)
     metrics = compute_metrics(log)
     t = log.t
     counts = log.signals["driver_counts"][:, -1].astype(int).tolist()
@@ -197,7 +198,7 @@ def cmd_fake_hand(args) -> int:
               "final_rolling_angles_deg": np.degrees(log.signals["rolling_angles"][:, -1]).tolist(),
               "plant_time_step_s": scenario.plant.time_step,
               "real_time_rate": args.real_time_rate}
-    print(_summary(metrics))
+    print(simulation_summary(metrics))
     loop = report["loop"]
     print(f"  loop                   {loop['rate_hz']:.1f} Hz, jitter p99 "
           f"{loop['jitter_ms']['p99']:.3f} ms, {loop['missed_deadlines']} missed deadlines")
@@ -207,21 +208,17 @@ def cmd_fake_hand(args) -> int:
     return 0
 
 
-def fake_hand_log(diagram, context, scenario, wall_time_s: float):
-    """The fake hand's loggers as a SimulationLog (the shape analysis.metrics reads)."""
-    from pinch_drake.hardware.fake_hand import FAKE_HAND_LOGGED, observed_rolling_angles
-    from pinch_drake.simulation import SimulationLog
-    from pinch_drake.station.sim import analysis_plant
+def fake_hand_log(loop, context, wall_time_s: float):
+    """The fake hand's logs as a SimulationLog (the shape analysis.metrics reads), with the
+    rolling angles of its own motion (fake_hand.observed_rolling_angles)."""
+    from pinch_drake.hardware.fake_hand import observed_rolling_angles
+    from pinch_drake.simulation import collect
 
-    signals = {}
-    for name in FAKE_HAND_LOGGED:
-        t, signals[name] = _log(diagram, context, name)
-    plant, _ = analysis_plant(scenario)
-    v0 = plant.num_positions() + plant.GetBodyByName("object").floating_velocities_start_in_v()
-    signals["object_velocity"] = signals["plant_state"][v0:v0 + 6]
-    signals["rolling_angles"] = observed_rolling_angles(
-        scenario, t, signals["finger_state"], signals["contact_frames"], signals["command_header"])
-    return SimulationLog(scenario, t, signals, wall_time_s)
+    log = collect(loop, context, wall_time_s)
+    s = log.signals
+    s["rolling_angles"] = observed_rolling_angles(
+        log.rig, log.t, s["finger_state"], s["contact_frames"], s["command_header"])
+    return log
 
 
 def cmd_tactile_node(args) -> int:

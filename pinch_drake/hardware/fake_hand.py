@@ -16,34 +16,22 @@ import dataclasses as dc
 import numpy as np
 
 from pydrake.lcm import DrakeLcm
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
-from pydrake.systems.primitives import LogVectorOutput
 
 from pinch_drake.control import PinchController
-from pinch_drake.diagram import LOGGED
-from pinch_drake.hand import make_finger_plant, scenario_hand
+from pinch_drake.diagram import ClosedLoop, add_loggers, make_station
 from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.lcmtypes import estop_t, hand_command_t, hand_status_t, tactile_pose_t
-from pinch_drake.hardware.protocol import MODE_HOLD, MODE_TORQUE, Reason
+from pinch_drake.control.modes import MODE_HOLD, MODE_TORQUE
+from pinch_drake.hardware.protocol import Reason
 from pinch_drake.hardware.safety import HandDriver, joint_limits
 from pinch_drake.hardware.tactile_frames import TactilePoseFromTruth
 from pinch_drake.hardware.translators import (EstopReceiver, HandCommandReceiver,
                                               HandStatusSender, TactilePoseSender, shared)
+from pinch_drake.hardware.station import SENSOR_IDS, joint_names
+from pinch_drake.rig import Rig
 from pinch_drake.scenario import Scenario
-from pinch_drake.station import make_station
-from pinch_drake.station.hardware import SENSOR_IDS, joint_names
-
-# Logged signals: the station's of diagram.LOGGED, so that analysis.metrics works on the fake
-# hand's log as on a simulation's, with the torques the driver applied and its own state
-# (rolling_angles: observed_rolling_angles, after the run).
-FAKE_HAND_LOGGED = {
-    **{name: source for name, source in LOGGED.items() if source[0] == "station"},
-    "joint_torques": ("driver", "torque"),
-    "command_header": ("command_receiver", "header"),
-    "driver": ("driver", "driver"),
-    "driver_counts": ("driver", "counts"),
-}
 
 
 def fake_hand_scenario(scenario: Scenario, config: HardwareConfig) -> Scenario:
@@ -53,16 +41,20 @@ def fake_hand_scenario(scenario: Scenario, config: HardwareConfig) -> Scenario:
     return out
 
 
-def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
-                    log_period: float = 0.002) -> Diagram:
-    """Sim station + HandDriver + translators on ``lcm``; logged as ``log.<name>`` for each entry
-    of FAKE_HAND_LOGGED, every ``log_period`` s."""
+def build_fake_hand(rig: Rig, lcm: DrakeLcm, config: HardwareConfig,
+                    log_period: float = 0.002) -> ClosedLoop:
+    """Sim station + HandDriver + translators on ``lcm``, logged every ``log_period`` s as
+    ``log.<name>``: the station's signals (Station.logged), so that analysis.metrics works on the
+    fake hand's log as on a simulation's, with the torques the driver applied
+    (``joint_torques``), its own state (``driver``, ``driver_counts``) and the commands it
+    received (``command_header``; rolling_angles: observed_rolling_angles, after the run)."""
+    scenario, hand = rig.scenario, rig.hand
     period = scenario.controller.control_period
     builder = DiagramBuilder()
-    station = builder.AddSystem(make_station(scenario, "sim"))
+    station = make_station(rig, "sim")
+    builder.AddSystem(station.diagram)
     builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    hand = scenario_hand(scenario)
-    plant, instances = make_finger_plant(hand)
+    plant, instances = hand.kinematics.plant, hand.kinematics.instances
     limits = joint_limits(plant, instances, config, scenario.controller.r)
     driver = builder.AddNamedSystem("driver", HandDriver(limits, period, config))
     command_sub = builder.AddNamedSystem("command_subscriber", LcmSubscriberSystem.Make(
@@ -77,14 +69,15 @@ def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
     estop = builder.AddNamedSystem("estop_receiver", EstopReceiver())
     builder.Connect(estop_sub.get_output_port(), estop.get_input_port())
     builder.Connect(estop.get_output_port(), driver.GetInputPort("estop"))
-    state = station.GetOutputPort("fingers.state_measured")
+    state = station.port("fingers.state_measured")
     builder.Connect(state, driver.GetInputPort("state_measured"))
-    builder.Connect(driver.GetOutputPort("torque"), station.GetInputPort("fingers.torque_commanded"))
+    builder.Connect(driver.GetOutputPort("torque"),
+                    station.diagram.GetInputPort("fingers.torque_commanded"))
 
     status = builder.AddNamedSystem("status_sender", HandStatusSender(
         joint_names(plant, instances), period, lambda r: "" if r == 0 else Reason(r).label))
     builder.Connect(state, status.GetInputPort("state"))
-    builder.Connect(station.GetOutputPort("fingers.torque_measured"),
+    builder.Connect(station.port("fingers.torque_measured"),
                     status.GetInputPort("torque_measured"))
     builder.Connect(driver.GetOutputPort("driver"), status.GetInputPort("driver"))
     publish = [(status, config.status_channel, hand_status_t, period, 0.0)]
@@ -92,7 +85,7 @@ def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
     truth = builder.AddNamedSystem("tactile_truth", TactilePoseFromTruth(hand))
     builder.Connect(state, truth.GetInputPort("finger_state"))
     for name in ("contact_frames", "signed_distance"):
-        builder.Connect(station.GetOutputPort(f"contact_truth.{name}"), truth.GetInputPort(name))
+        builder.Connect(station.port(f"contact_truth.{name}"), truth.GetInputPort(name))
     for i in SENSOR_IDS:
         sender = builder.AddNamedSystem(f"tactile_{i}_pose_sender", TactilePoseSender(i))
         builder.Connect(truth.GetOutputPort(f"pose_{i}"), sender.get_input_port())
@@ -106,24 +99,26 @@ def build_fake_hand(scenario: Scenario, lcm: DrakeLcm, config: HardwareConfig,
             channel, lcm_type, lcm, publish_period=every, publish_offset=offset))
         builder.Connect(system.get_output_port(), publisher.get_input_port())
 
-    systems = {"station": station, "driver": driver, "command_receiver": command}
-    for name, (system, port) in FAKE_HAND_LOGGED.items():
-        logger = LogVectorOutput(systems[system].GetOutputPort(port), builder, log_period)
-        logger.set_name(f"log.{name}")
+    logged = {name: station.port(port) for name, port in station.logged.items()}
+    logged.update({"joint_torques": driver.GetOutputPort("torque"),
+                   "command_header": command.GetOutputPort("header"),
+                   "driver": driver.GetOutputPort("driver"),
+                   "driver_counts": driver.GetOutputPort("counts")})
+    add_loggers(builder, logged, log_period)
     diagram = builder.Build()
     diagram.set_name("fake_hand")
-    return diagram
+    return ClosedLoop(diagram, station, rig)
 
 
-def reserve_logs(diagram: Diagram, context, seconds: float, log_period: float = 0.002) -> None:
+def reserve_logs(loop: ClosedLoop, context, seconds: float, log_period: float = 0.002) -> None:
     """Preallocates ``seconds`` of every log, so that none grows in the loop (a growing log is
     copied whole: a pause of milliseconds once the log is long)."""
-    for name in FAKE_HAND_LOGGED:
-        diagram.GetSubsystemByName(f"log.{name}").FindMutableLog(context).Reserve(
-            int(seconds / log_period) + 2)
+    for system in loop.diagram.GetSystems():
+        if system.get_name().startswith("log."):
+            system.FindMutableLog(context).Reserve(int(seconds / log_period) + 2)
 
 
-def observed_rolling_angles(scenario: Scenario, t: np.ndarray, finger_state: np.ndarray,
+def observed_rolling_angles(rig: Rig, t: np.ndarray, finger_state: np.ndarray,
                             contact_frames: np.ndarray, command_header: np.ndarray) -> np.ndarray:
     """The rolling angles [phi1, phi2, psi1, psi2] x samples (eq. psiall) of the hand's own motion,
     as the deployed controller integrates them from its measurements: a PinchController's
@@ -135,9 +130,10 @@ def observed_rolling_angles(scenario: Scenario, t: np.ndarray, finger_state: np.
     (``command_header`` [present, valid, seq, status_seq, mode], received by the hand whether or
     not it obeyed) names that state's status, sent at t = status_seq x period.
     """
+    scenario = rig.scenario
     period = float(np.median(np.diff(t)))
     controller = PinchController(dc.replace(scenario.controller, control_period=period),
-                                 scenario_hand(scenario))
+                                 rig.hand)
     context = controller.CreateDefaultContext()
     ports = [controller.GetInputPort(name)
              for name in ("finger_state", "contact_frames", "enabled")]

@@ -1,19 +1,18 @@
-"""Modes and safety reasons shared by both ends of the wire (hardware/README.md)."""
+"""Safety reasons and the clock shared by both ends of the wire (hardware/README.md); the modes
+on the wire are control.modes'."""
 
 from __future__ import annotations
 
 import enum
 import time
 
+from pinch_drake.control.modes import MODE_NAMES
 from pinch_drake.hardware.lcmtypes import hand_command_t
 
-MODE_NONE = hand_command_t.MODE_NONE
-MODE_HOLD = hand_command_t.MODE_HOLD
-MODE_POSITION = hand_command_t.MODE_POSITION
-MODE_TORQUE = hand_command_t.MODE_TORQUE
-MODES = (MODE_NONE, MODE_HOLD, MODE_POSITION, MODE_TORQUE)
-MODE_NAMES = {MODE_NONE: "none", MODE_HOLD: "hold", MODE_POSITION: "position",
-              MODE_TORQUE: "torque"}
+# The modes are the control layer's; the wire's constants must be the same numbers.
+for _mode, _name in MODE_NAMES.items():
+    if getattr(hand_command_t, f"MODE_{_name.upper()}") != _mode:
+        raise ImportError(f"hand_command_t.MODE_{_name.upper()} is not control.modes' {_mode}")
 
 
 class Reason(enum.IntEnum):

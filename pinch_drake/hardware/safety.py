@@ -16,7 +16,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from pinch_drake.hardware.protocol import MODE_HOLD, MODE_NONE, MODE_TORQUE, MODES, Reason
+from pinch_drake.control.modes import MODE_HOLD, MODE_NONE, MODE_TORQUE, MODES
+from pinch_drake.hardware.protocol import Reason
 from pinch_drake.hand import finger_joints, tip_frames
 
 NEVER = 1e9  # the age [s] of a status that never came

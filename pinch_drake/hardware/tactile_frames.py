@@ -11,17 +11,16 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from pinch_drake import contact_frames
-from pinch_drake.hand import SIM_HAND, Hand, make_finger_plant, tip_frames
+from pinch_drake.hand import Hand
 from pinch_drake.tactile.pose import normal_from_pose, pose_from_normal
 
 
 class _TipKinematics(LeafSystem):
     """The pinching fingers' plant and tip frames; ``finger_state`` input [q1; q2; v1; v2]."""
 
-    def __init__(self, hand: Hand = SIM_HAND):
+    def __init__(self, hand: Hand):
         super().__init__()
-        self._plant, instances = make_finger_plant(hand)
-        self._tips = tip_frames(self._plant, instances)
+        self._plant, self._tips = hand.kinematics.plant, hand.kinematics.tip_frames
         self._finger_y = hand.finger_y
         self._plant_context = self._plant.CreateDefaultContext()
         self._n = hand.num_joints
@@ -38,7 +37,7 @@ class TactileContactFrames(_TipKinematics):
     and ``contact`` [flag 1, flag 2]. Without a valid pose, a finger's n_z is taken along the line
     between the tip centres (the antipodal guess) and its flag is 0."""
 
-    def __init__(self, hand: Hand = SIM_HAND):
+    def __init__(self, hand: Hand):
         super().__init__(hand)
         self._poses = [self.DeclareVectorInputPort(f"pose_{i}", 6) for i in (1, 2)]
         self.DeclareVectorOutputPort("contact_frames", 12, self._calc_frames)
@@ -67,7 +66,7 @@ class TactilePoseFromTruth(_TipKinematics):
     ports). Outputs ``pose_1``, ``pose_2`` [contact, e_ssim, z, roll, pitch] (TactilePoseSender);
     z = -signed distance, contact = z > 0; e_ssim is not rendered here and is 0."""
 
-    def __init__(self, hand: Hand = SIM_HAND):
+    def __init__(self, hand: Hand):
         super().__init__(hand)
         self._frames = self.DeclareVectorInputPort("contact_frames", 12)
         self._distance = self.DeclareVectorInputPort("signed_distance", 2)

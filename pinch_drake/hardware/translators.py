@@ -16,7 +16,8 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from pinch_drake.hardware.lcmtypes import (estop_t, hand_command_t, hand_status_t,
                                            tactile_image_t, tactile_pose_t)
-from pinch_drake.hardware.protocol import MODES, wall_utime
+from pinch_drake.control.modes import MODES
+from pinch_drake.hardware.protocol import wall_utime
 
 PROCESSED_SIZE = (240, 135)  # (width, height) of a processed TacTip frame (section dnn)
 

@@ -59,7 +59,7 @@ def cmd_reproduce(args) -> int:
     from pinch_drake.reproduce.report import claims, results_markdown
     from pinch_drake.reproduce.steps import Plan, Reproduction
     from pinch_drake.simulation import SimulationError
-    from pinch_drake.tactile.commands import cpu_name
+    from pinch_drake.output import cpu_name
 
     out = _output_folder(args.out)
     if args.json and not Path(args.json).parent.is_dir():

@@ -13,10 +13,8 @@ from scipy.spatial import ConvexHull  # noqa: E402
 
 from pinch_drake.analysis.equilibrium import equilibrium_series  # noqa: E402
 from pinch_drake.analysis.plots import finger_chains  # noqa: E402
-from pinch_drake.hand import scenario_hand  # noqa: E402
 from pinch_drake.simulation import SimulationLog  # noqa: E402
-from pinch_drake.station.object_model import ObjectModel, load_object_model  # noqa: E402
-from pinch_drake.station.sim import analysis_plant  # noqa: E402
+from pinch_drake.object_model import ObjectModel, load_object_model  # noqa: E402
 
 SURFACE_SAMPLES = 1500  # directions whose far points are projected onto the object's surface
 CREASE_DEG = 10.0  # adjacent hull facets turning more than this are drawn as an edge
@@ -89,7 +87,7 @@ def _draw_grasp(ax, log: SimulationLog, k: int, plant, fingers, surface) -> floa
     eq = equilibrium_series({name: log.signals[name][:, [k]] for name in
                              ("finger_state", "contact_points", "contact_forces",
                               "contact_frames", "rolling_angles")},
-                            log.scenario.controller.f_d, scenario_hand(log.scenario))
+                            log.scenario.controller.f_d, log.rig.hand)
     return float(eq.parallel_angle_deg[0])
 
 
@@ -99,7 +97,7 @@ def plot_configurations(logs: list[SimulationLog], path: str) -> None:
     results)."""
     fig = plt.figure(figsize=(4.2 * len(logs), 8.4))
     for column, log in enumerate(logs):
-        plant, fingers = analysis_plant(log.scenario)
+        plant, fingers = log.plant, log.fingers
         surface = object_surface(load_object_model(log.scenario.object.shape))
         for row, (k, when) in enumerate(((FIRST, "initial"), (-1, "final"))):
             ax = fig.add_subplot(2, len(logs), row * len(logs) + column + 1, projection="3d")

@@ -13,19 +13,18 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from pinch_drake.analysis.commands import equilibrium_shift
+from pinch_drake.analysis.metrics import equilibrium_shift
 from pinch_drake.analysis.equilibrium import equilibrium_series
 from pinch_drake.analysis.metrics import compute_metrics
 from pinch_drake.analysis.passivity import verify_passivity
 from pinch_drake.analysis.perturbation import (default_perturbation, plot_perturbation,
                                                run_perturbation)
 from pinch_drake.analysis.plots import plot_equilibria, plot_time_responses
-from pinch_drake.hand import scenario_hand
 from pinch_drake.output import write_atomically, write_json
 from pinch_drake.reproduce.render import plot_configurations
 from pinch_drake.scenario import load_scenario
 from pinch_drake.simulation import SimulationError, simulate
-from pinch_drake.tactile.commands import DEFAULT_TEST_SEED
+from pinch_drake.tactile.config import DEFAULT_TEST_SEED
 from pinch_drake.tactile.data import VAL_FRACTION, collect
 from pinch_drake.tactile.evaluate import evaluate, plot_fig5
 from pinch_drake.tactile.model import CONFIGS, NetConfig, PoseNet, load_model, to_input
@@ -199,8 +198,7 @@ class Reproduction:
             self._qdot("qdot_reference", result.log)
 
     def _qdot(self, key: str, log) -> None:
-        eq = equilibrium_series(log.signals, log.scenario.controller.f_d,
-                                scenario_hand(log.scenario))
+        eq = equilibrium_series(log.signals, log.scenario.controller.f_d, log.rig.hand)
         self._figure(key, lambda tmp: plot_time_responses(log, eq, tmp))
 
     def draw_grasps(self) -> None:

@@ -28,7 +28,7 @@ class ContactTruth(LeafSystem):
     from which t_y is projected.
     """
 
-    def __init__(self, tip_geometries, object_geometry, finger_y=contact_frames.FINGER_Y):
+    def __init__(self, tip_geometries, object_geometry, finger_y):
         super().__init__()
         self._tips = tuple(tip_geometries)
         self._finger_y = tuple(finger_y)

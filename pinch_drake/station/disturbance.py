@@ -12,8 +12,9 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from pinch_drake.hand import scenario_hand
-from pinch_drake.scenario import PulseConfig, Scenario, ScenarioError
+from pinch_drake.rig import Rig
+from pinch_drake.scenario import PulseConfig, ScenarioError
+from pinch_drake.station import Station
 
 PULSE_PERIOD = 0.001  # s: pulses switch on and off at the first multiple of it at or after an edge
 _EDGE_TOLERANCE = 1e-9  # s, so that an edge on the grid is not missed by round-off
@@ -86,24 +87,22 @@ class ForcePulses(LeafSystem):
         output.SetFromVector(self._active(context).sum(axis=0))
 
 
-def add_force_pulses(builder, station, scenario: Scenario) -> ForcePulses:
-    """ForcePulses of ``scenario.perturbation`` on the sim ``station``'s fingers, connected to its
-    ``disturbance.applied_spatial_force`` input. Raises ScenarioError naming the field for a
-    station without that input or a link the finger does not have."""
-    if not station.HasInputPort("disturbance.applied_spatial_force"):
+def add_force_pulses(builder, station: Station, rig: Rig) -> ForcePulses:
+    """ForcePulses of the scenario's ``perturbation`` on the sim ``station``'s fingers, connected
+    to its ``disturbance.applied_spatial_force`` input. Raises ScenarioError naming the field for
+    a station without that input or a link the finger does not have."""
+    if not station.diagram.HasInputPort("disturbance.applied_spatial_force"):
         raise ScenarioError("perturbation: external force pulses need the sim station")
-    plant = station.GetSubsystemByName("plant")
-    hand = scenario_hand(scenario)
+    plant, hand, pulses = station.plant, rig.hand, rig.scenario.perturbation.pulses
     bodies = []
-    for k, pulse in enumerate(scenario.perturbation.pulses):
+    for k, pulse in enumerate(pulses):
         finger = plant.GetModelInstanceByName(hand.pinching[pulse.finger - 1])
         name = pulse.body or hand.tip_body
         if not plant.HasBodyNamed(name, finger):
             raise ScenarioError(f"perturbation.pulses[{k}].body: finger {pulse.finger} of hand "
                                 f"{hand.name} has no link '{name}'")
         bodies.append(plant.GetBodyByName(name, finger).index())
-    pulses = builder.AddNamedSystem("force_pulses",
-                                    ForcePulses(scenario.perturbation.pulses, bodies))
-    builder.Connect(pulses.GetOutputPort("spatial_forces"),
-                    station.GetInputPort("disturbance.applied_spatial_force"))
-    return pulses
+    system = builder.AddNamedSystem("force_pulses", ForcePulses(pulses, bodies))
+    builder.Connect(system.GetOutputPort("spatial_forces"),
+                    station.diagram.GetInputPort("disturbance.applied_spatial_force"))
+    return system

@@ -1,11 +1,11 @@
-"""The sim station's joint driver: the hand's modes (hardware.protocol MODE_*) in simulation."""
+"""The sim station's joint driver: the hand's modes (control.modes MODE_*) in simulation."""
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from pinch_drake.hardware.protocol import MODE_HOLD, MODE_NONE, MODE_POSITION, MODE_TORQUE
+from pinch_drake.control.modes import MODE_HOLD, MODE_NONE, MODE_POSITION, MODE_TORQUE
 
 
 class JointModeDriver(LeafSystem):

@@ -36,11 +36,12 @@ from pydrake.systems.primitives import MatrixGain, Multiplexer
 
 from pinch_drake import contact_frames
 from pinch_drake.contact_frames import cross
-from pinch_drake.hand import (SIM_HAND, Hand, finger_state_selector, make_finger_plant,
-                              scenario_hand, tip_frames)
+from pinch_drake.hand import Hand, finger_state_selector
 from pinch_drake.initial import solve_finger_ik, touching_target
+from pinch_drake.object_model import ObjectModel
+from pinch_drake.rig import Rig
 from pinch_drake.scenario import Scenario, ScenarioError
-from pinch_drake.station.object_model import ObjectModel, scenario_object_model
+from pinch_drake.station import Station, cheat_ports
 from pinch_drake.station.sim import analysis_plant, object_pose
 
 BAUMGARTE_TIME = 0.005  # s: T of the constraint stabilisation
@@ -78,13 +79,6 @@ class StateLayout:
     @property
     def num_velocities(self) -> int:
         return self.n + 6
-
-
-# The default hand's layout (the passivity linearisation is written for it).
-_DEFAULT = StateLayout.for_joints(SIM_HAND.num_joints)
-NUM_STATES, NUM_VELOCITIES = _DEFAULT.size, _DEFAULT.num_velocities
-Q, V, P_O, QUAT_O, V_O, W_O = (_DEFAULT.Q, _DEFAULT.V, _DEFAULT.P_O, _DEFAULT.QUAT_O, _DEFAULT.V_O,
-                               _DEFAULT.W_O)
 
 
 def skew(a: np.ndarray) -> np.ndarray:
@@ -137,11 +131,10 @@ class ReferenceDynamics(LeafSystem):
     lambda_x2, lambda_y2]; ``object_state`` [p_o (3); quat_o (4, wxyz); w_o (3); v_o (3)].
     """
 
-    def __init__(self, object_model: ObjectModel, spin_friction: float, hand: Hand = SIM_HAND):
+    def __init__(self, object_model: ObjectModel, spin_friction: float, hand: Hand):
         super().__init__()
         self.hand = hand
-        self.plant, instances = make_finger_plant(hand)
-        self.tip_frames = tip_frames(self.plant, instances)
+        self.plant, self.tip_frames = hand.kinematics.plant, hand.kinematics.tip_frames
         self._plant_context = self.plant.CreateDefaultContext()
         self.object = object_model
         self._K_s = spin_friction
@@ -291,13 +284,13 @@ class ReferenceDynamics(LeafSystem):
         output.SetFromVector(np.concatenate([x[L.P_O], quat, x[L.W_O], x[L.V_O]]))
 
 
-def sim_plant_state_matrix(scenario: Scenario) -> np.ndarray:
-    """S with the sim station's ``plant_state`` = S [fingers.state_measured; object_state]."""
-    plant, fingers = analysis_plant(scenario)
+def sim_plant_state_matrix(plant, fingers) -> np.ndarray:
+    """S with the sim station's ``plant_state`` = S [fingers.state_measured; object_state], for
+    the sim station's ``plant`` and its pinching ``fingers``."""
     nq = plant.num_positions()
     body = plant.GetBodyByName("object")
     q0, v0 = body.floating_positions_start(), nq + body.floating_velocities_start_in_v()
-    m = 2 * scenario_hand(scenario).num_joints
+    m = 2 * sum(plant.num_velocities(f) for f in fingers)
     S = np.zeros((nq + plant.num_velocities(), m + 13))
     S[:, :m] = finger_state_selector(plant, fingers).T
     # The floating joint's q = [quat (wxyz); p], v = [w; v]; object_state = [p; quat; w; v].
@@ -306,21 +299,34 @@ def sim_plant_state_matrix(scenario: Scenario) -> np.ndarray:
     return S
 
 
-def make_reference_station(scenario: Scenario) -> Diagram:
+# Logged in every run: logger name -> exported port.
+LOGGED = {
+    "plant_state": "plant_state",
+    "finger_state": "fingers.state_measured",
+    "contact_forces": "contact_truth.contact_forces",
+    "contact_points": "contact_truth.contact_points",
+    "contact_frames": "contact_truth.contact_frames",
+    "signed_distance": "contact_truth.signed_distance",
+}
+
+
+def make_reference_station(rig: Rig) -> Station:
     """The reference station: the ``fingers.*`` ports shared with every station, the
     ``contact_truth.*`` cheat ports of the sim station (same conventions; ``contact_forces`` from
     the multipliers), ``plant_state`` in the layout of the sim station's plant, and the cheat
-    ports ``multipliers`` and ``object_state`` (see ReferenceDynamics). Set its initial state
-    with ``set_reference_initial_state``. The state is continuous: Drake's default integrator
+    ports ``multipliers`` and ``object_state`` (see ReferenceDynamics). Its initializer is
+    ``set_reference_initial_state``. The state is continuous: Drake's default integrator
     (RK3, accuracy 1e-4) keeps the tips within 1e-9 m of the surface on the bundled scenarios."""
     builder = DiagramBuilder()
-    hand = scenario_hand(scenario)
+    hand = rig.hand
     dynamics = builder.AddNamedSystem("reference_dynamics", ReferenceDynamics(
-        scenario_object_model(scenario), scenario.contact.spin_friction, hand))
+        rig.object_model, rig.scenario.contact.spin_friction, hand))
     state = builder.AddNamedSystem("plant_state_mux", Multiplexer([2 * hand.num_joints, 13]))
     builder.Connect(dynamics.GetOutputPort("fingers.state_measured"), state.get_input_port(0))
     builder.Connect(dynamics.GetOutputPort("object_state"), state.get_input_port(1))
-    layout = builder.AddNamedSystem("plant_state", MatrixGain(sim_plant_state_matrix(scenario)))
+    plant, fingers = analysis_plant(rig)
+    layout = builder.AddNamedSystem("plant_state", MatrixGain(sim_plant_state_matrix(plant,
+                                                                                     fingers)))
     builder.Connect(state.get_output_port(), layout.get_input_port())
     builder.ExportOutput(layout.get_output_port(), "plant_state")
     builder.ExportInput(dynamics.GetInputPort("fingers.torque_commanded"),
@@ -330,9 +336,10 @@ def make_reference_station(scenario: Scenario) -> Diagram:
         builder.ExportOutput(dynamics.GetOutputPort(name), name)
     for name in ("contact_frames", "contact_forces", "contact_points", "signed_distance"):
         builder.ExportOutput(dynamics.GetOutputPort(name), f"contact_truth.{name}")
-    station = builder.Build()
-    station.set_name("station")
-    return station
+    diagram = builder.Build()
+    diagram.set_name("station")
+    return Station("reference", diagram, cheat_ports(diagram), dict(LOGGED), plant,
+                   lambda context: set_reference_initial_state(diagram, context, rig.scenario))
 
 
 def reference_tip_targets(scenario: Scenario, dynamics: ReferenceDynamics) -> list[np.ndarray]:
@@ -364,11 +371,11 @@ def polish_ik(dynamics: ReferenceDynamics, q: np.ndarray, targets) -> np.ndarray
 
 
 def set_reference_initial_state(station: Diagram, context, scenario: Scenario) -> np.ndarray:
-    """Puts the reference station (in the root ``context``) at rest in the scenario's grasp:
+    """Puts the reference station (in its own ``context``) at rest in the scenario's grasp:
     object at ``object.position``/``rpy_deg``, fingers at ``initial.q`` or solved by IK for the
     tip targets. Raises ScenarioError if a tip is more than MANIFOLD_TOLERANCE off the object's
-    surface. Returns q = [q1; q2]. Like ``simulation.set_initial_conditions``, it takes the
-    scenario as given: apply ``scenario.perturbed`` first for a jittered start."""
+    surface. Returns q = [q1; q2]. It takes the scenario as given: apply
+    ``scenario.perturbed`` first for a jittered start."""
     dynamics = station.GetSubsystemByName("reference_dynamics")
     if scenario.initial.q is not None:
         q = np.asarray(scenario.initial.q, dtype=float)
@@ -388,14 +395,14 @@ def set_reference_initial_state(station: Diagram, context, scenario: Scenario) -
             f"initial grasp: the tips are {np.round(1e3 * gap, 4).tolist()} mm from the object's "
             f"surface; the reference station needs them on it within "
             f"{1e3 * MANIFOLD_TOLERANCE:g} mm")
-    dynamics.GetMyMutableContextFromRoot(context).SetContinuousState(x)
+    station.GetMutableSubsystemContext(dynamics, context).SetContinuousState(x)
     return q
 
 
-def station_state_from_plant_state(scenario: Scenario, plant_state: np.ndarray) -> np.ndarray:
+def station_state_from_plant_state(rig: Rig, plant_state: np.ndarray) -> np.ndarray:
     """The reference station's continuous state from its ``plant_state`` output (inverts the
     layout of ``sim_plant_state_matrix``)."""
-    fingers_and_object = sim_plant_state_matrix(scenario).T @ plant_state
-    m = 2 * scenario_hand(scenario).num_joints
+    fingers_and_object = sim_plant_state_matrix(*analysis_plant(rig)).T @ plant_state
+    m = 2 * rig.hand.num_joints
     finger, obj = fingers_and_object[:m], fingers_and_object[m:]
     return np.concatenate([finger, obj[0:3], obj[3:7], obj[10:13], obj[7:10]])

@@ -1,4 +1,5 @@
-"""Station 1: the fingers and the object in a MultibodyPlant with compliant hydroelastic contact."""
+"""Station 1: the fingers and the object in a MultibodyPlant with compliant contact (point contact
+by default, hydroelastic selectable: ``plant.contact_model``)."""
 
 from __future__ import annotations
 
@@ -12,10 +13,11 @@ from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, ZeroOrderHold
 
-from pinch_drake.hand import (add_fingers, finger_actuation_selector, finger_state_selector,
-                              scenario_hand)
+from pinch_drake.hand import Hand, add_fingers, finger_actuation_selector, finger_state_selector
+from pinch_drake.initial import solve_finger_ik, tip_targets_in_contact
+from pinch_drake.rig import Rig
 from pinch_drake.scenario import ContactConfig, Scenario, ScenarioError, object_model_file
-from pinch_drake.station.object_model import scenario_object_model
+from pinch_drake.station import Station, cheat_ports
 from pinch_drake.station.contact_truth import ContactTruth
 from pinch_drake.station.disturbance import SpatialForceSum
 from pinch_drake.station.joint_mode import JointModeDriver
@@ -84,13 +86,12 @@ def _check_spin_friction_is_stable(scenario: Scenario, object_body) -> None:
             f"{limit:.2g})")
 
 
-def add_hand_and_object(builder: DiagramBuilder, scenario: Scenario):
-    """Adds the plant with the scenario's hand (soft tips; spare fingers welded) and the object
+def add_hand_and_object(builder: DiagramBuilder, scenario: Scenario, hand: Hand):
+    """Adds the plant with ``hand`` (soft tips; spare fingers welded) and the scenario's object
     (rigid unless ``object`` says otherwise, see ObjectConfig); returns handles, ``fingers`` being
     the two pinching fingers' instances."""
     plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     plant.set_name("plant")
-    hand = scenario_hand(scenario)
     fingers = add_fingers(plant, hand)
     shape = scenario.object.shape
     (obj,) = Parser(plant).AddModels(str(object_model_file(shape)))
@@ -117,18 +118,31 @@ def add_hand_and_object(builder: DiagramBuilder, scenario: Scenario):
     return plant, scene_graph, fingers, obj, tips, object_geometry
 
 
-def analysis_plant(scenario: Scenario):
-    """A stand-alone copy of the station's plant (and its finger instances) for analysing logs."""
-    plant, _, fingers, *_ = add_hand_and_object(DiagramBuilder(), scenario)
+def analysis_plant(rig: Rig):
+    """A stand-alone copy of the sim station's plant (and its finger instances), for a station
+    that has none (the reference station's ``plant_state`` layout)."""
+    plant, _, fingers, *_ = add_hand_and_object(DiagramBuilder(), rig.scenario, rig.hand)
     return plant, fingers
 
 
-def make_sim_station(scenario: Scenario) -> Diagram:
+# Logged in every run: logger name -> exported port.
+LOGGED = {
+    "plant_state": "plant_state",
+    "finger_state": "fingers.state_measured",
+    "contact_forces": "contact_truth.contact_forces",
+    "contact_points": "contact_truth.contact_points",
+    "contact_frames": "contact_truth.contact_frames",
+    "signed_distance": "contact_truth.signed_distance",
+    "contact_normal_forces": "contact_truth.contact_normal_forces",
+}
+
+
+def make_sim_station(rig: Rig) -> Station:
     """The sim station: exported ports ``fingers.*`` (shared with every station) and cheat ports.
 
     ``fingers.state_measured`` [q1; q2; v1; v2], ``fingers.torque_commanded`` [u1; u2] (input),
     ``fingers.torque_measured``; with ``scenario.phases``, also the inputs ``fingers.mode`` and
-    ``fingers.position_commanded`` (hardware.protocol modes, JointModeDriver); cheats:
+    ``fingers.position_commanded`` (control.modes, JointModeDriver); cheats:
     ``contact_truth.contact_frames``, ``.contact_forces``, ``.contact_points``,
     ``.signed_distance``, ``.contact_normal_forces``, ``plant_state``, ``contact_results``,
     ``query_object``, and the input ``disturbance.applied_spatial_force`` (external forces on any
@@ -136,9 +150,11 @@ def make_sim_station(scenario: Scenario) -> Diagram:
     object is not one convex body (its mesh would otherwise be replaced by its convex hull
     without a word).
     """
-    scenario_object_model(scenario)
+    scenario, hand = rig.scenario, rig.hand
+    rig.object_model  # noqa: B018 (raises ScenarioError unless the object is one convex body)
     builder = DiagramBuilder()
-    plant, scene_graph, fingers, _, tips, object_geometry = add_hand_and_object(builder, scenario)
+    plant, scene_graph, fingers, _, tips, object_geometry = add_hand_and_object(
+        builder, scenario, hand)
 
     state = builder.AddNamedSystem("finger_state_selector",
                                    MatrixGain(finger_state_selector(plant, fingers)))
@@ -161,7 +177,6 @@ def make_sim_station(scenario: Scenario) -> Diagram:
     builder.Connect(plant.get_net_actuation_output_port(), torque_out.get_input_port())
     builder.ExportOutput(torque_out.get_output_port(), "fingers.torque_measured")
 
-    hand = scenario_hand(scenario)
     truth = builder.AddNamedSystem("contact_truth", ContactTruth(tips, object_geometry,
                                                                  hand.finger_y))
     builder.Connect(scene_graph.get_query_output_port(), truth.GetInputPort("query_object"))
@@ -190,6 +205,26 @@ def make_sim_station(scenario: Scenario) -> Diagram:
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
-    station = builder.Build()
-    station.set_name("station")
-    return station
+    diagram = builder.Build()
+    diagram.set_name("station")
+    return Station("sim", diagram, cheat_ports(diagram), dict(LOGGED), plant,
+                   lambda context: _set_initial_state(diagram, context, rig))
+
+
+def _set_initial_state(station: Diagram, context, rig: Rig) -> np.ndarray:
+    """Puts the fingers (in the station's ``context``) at ``initial.q``, or solved by IK for the
+    tip targets moved onto the object (initial.tip_targets_in_contact); returns q = [q1; q2]."""
+    scenario, hand = rig.scenario, rig.hand
+    plant = station.GetSubsystemByName("plant")
+    if scenario.initial.q is not None:
+        q = np.asarray(scenario.initial.q, dtype=float)
+    else:
+        query = station.GetOutputPort("query_object").Eval(context)
+        (object_geometry,) = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("object"))
+        targets = tip_targets_in_contact(scenario, query, object_geometry, hand.tip_radius)
+        q = solve_finger_ik(hand.kinematics.plant, hand.kinematics.tip_frames, targets, hand)
+    plant_context = station.GetMutableSubsystemContext(plant, context)
+    n = hand.joints_per_finger
+    for k, name in enumerate(hand.pinching):
+        plant.SetPositions(plant_context, plant.GetModelInstanceByName(name), q[k * n:(k + 1) * n])
+    return q

@@ -5,15 +5,13 @@ from __future__ import annotations
 import dataclasses as dc
 import json
 import math
-import os
 import shlex
 import sys
 import time
 from pathlib import Path
 
-from pinch_drake.output import UserError, write_atomically, write_json
-
-DEFAULT_TEST_SEED = 2021
+from pinch_drake.output import UserError, cpu_name, write_atomically, write_json
+from pinch_drake.tactile.config import DEFAULT_TEST_SEED
 
 
 def _command_line(command: str, args, options) -> str:
@@ -137,16 +135,6 @@ def cmd_train(args) -> int:
           f"best validation MSE {min(history.val_loss):.3e} at epoch {history.best_epoch + 1}; "
           f"e_SSIM threshold {model.ssim_threshold:.4f}; wrote {args.out}")
     return 0
-
-
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return f"{line.split(':', 1)[1].strip()} ({os.cpu_count()} cores)"
-    except OSError:
-        pass
-    return f"{os.cpu_count()} cores"
 
 
 def _plot_loss(path: str, history: dict, sensor: int) -> None:

@@ -6,6 +6,10 @@ No ``from __future__ import annotations`` here: yaml_load_typed reads the field 
 import dataclasses as dc
 import typing
 
+from pinch_drake.validation import finite_nonnegative, finite_positive, require
+
+DEFAULT_TEST_SEED = 2021  # the held-out presses' seed (the training data's seeds are others)
+
 
 @dc.dataclass
 class TactileConfig:
@@ -23,3 +27,12 @@ class TactileConfig:
     weights: typing.List[str] = dc.field(default_factory=list)  # [] -> models/tactile/sensor<i>.pt
     range_margin: float = 0.1  # poses this far (x the range width) outside it are rejected
     seed: int = 0
+
+    def validate(self) -> None:
+        for name in ("camera_period", "estimator_period", "gel_modulus"):
+            require(finite_positive(getattr(self, name)), f"tactile.{name}",
+                    f"must be > 0, got {getattr(self, name)}")
+        require(len(self.weights) in (0, 2), "tactile.weights",
+                f"needs two files (finger 1, finger 2) or none, got {self.weights}")
+        require(finite_nonnegative(self.range_margin), "tactile.range_margin",
+                f"must be >= 0, got {self.range_margin}")

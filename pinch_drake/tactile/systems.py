@@ -16,8 +16,9 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, O
 from pydrake.systems.primitives import Multiplexer
 
 from pinch_drake import contact_frames
-from pinch_drake.hand import NUM_JOINTS, TIP_RADIUS, make_finger_plant, tip_frames
-from pinch_drake.tactile.config import TactileConfig
+from pinch_drake.hand import Hand
+from pinch_drake.rig import Rig
+from pinch_drake.station import Station
 from pinch_drake.tactile.contact import e_ssim
 from pinch_drake.tactile.model import PoseModel, load_model
 from pinch_drake.tactile.pose import normal_from_pose, pose_from_normal
@@ -25,45 +26,48 @@ from pinch_drake.tactile.process import check_frame, process_frame
 from pinch_drake.tactile.render import NO_CONTACT, RenderConfig, TacTipRenderer
 
 
-def hertz_depth(normal_force: float, modulus: float, radius: float = TIP_RADIUS) -> float:
+def hertz_depth(normal_force: float, modulus: float, radius: float) -> float:
     """Indentation [m] of a sphere of ``radius`` pressed on a flat with ``normal_force``."""
     return (3.0 * normal_force / (4.0 * modulus * math.sqrt(radius))) ** (2.0 / 3.0)
 
 
 class _TipKinematics:
-    """The fingers-only plant's context, for finger ``finger``'s sensor-frame rotation R_HS."""
+    """A context of the hand's fingers-only plant, for finger ``finger``'s sensor-frame rotation
+    R_HS."""
 
-    def __init__(self, finger: int):
-        self._plant, instances = make_finger_plant()
-        self._frame = tip_frames(self._plant, instances)[finger]
+    def __init__(self, hand: Hand, finger: int):
+        self._plant, self._frame = hand.kinematics.plant, hand.kinematics.tip_frames[finger]
         self._context = self._plant.CreateDefaultContext()
+        self._n = hand.num_joints
 
     def R_HS(self, finger_state: np.ndarray) -> np.ndarray:
-        self._plant.SetPositions(self._context, finger_state[:NUM_JOINTS])
+        self._plant.SetPositions(self._context, finger_state[:self._n])
         return self._frame.CalcPoseInWorld(self._context).rotation().matrix()
 
 
 class TactileSensor(LeafSystem):
-    """Sim only: renders finger ``finger``'s (0 or 1) TacTip frame from the station's cheat ports.
+    """Sim only: renders finger ``finger``'s (0 or 1) TacTip frame of ``hand`` from the station's
+    cheat ports.
 
     Inputs ``contact_frames`` (12), ``contact_forces`` (6), ``signed_distance`` (2) from
-    ``contact_truth``, and ``finger_state`` (16). Output ``image``: the latest frame (uint8
+    ``contact_truth``, and ``finger_state`` [q1; q2; v1; v2]. Output ``image``: the latest frame (uint8
     numpy array), re-rendered every ``period`` seconds and at initialisation. The contact pose is
     the truth's n_z in the sensor frame; the depth is hertz_depth of the normal force while the
-    tip touches. Camera noise is seeded by (seed, sensor id, frame number): reruns are identical.
+    tip touches (the dome's radius the hand's tip radius). Camera noise is seeded by (seed, sensor id, frame number): reruns are identical.
     """
 
-    def __init__(self, finger: int, period: float, gel_modulus: float, seed: int = 0,
-                 render: RenderConfig = RenderConfig()):
+    def __init__(self, hand: Hand, finger: int, period: float, gel_modulus: float, seed: int,
+                 render: RenderConfig):
         super().__init__()
         self.finger, self.sensor_id = finger, finger + 1
         self._period, self._modulus, self._seed = period, gel_modulus, seed
+        self._radius = hand.tip_radius
         self.renderer = TacTipRenderer(self.sensor_id, render)
-        self._kinematics = _TipKinematics(finger)
+        self._kinematics = _TipKinematics(hand, finger)
         self._frames = self.DeclareVectorInputPort("contact_frames", 12)
         self._forces = self.DeclareVectorInputPort("contact_forces", 6)
         self._distance = self.DeclareVectorInputPort("signed_distance", 2)
-        self._state = self.DeclareVectorInputPort("finger_state", 2 * NUM_JOINTS)
+        self._state = self.DeclareVectorInputPort("finger_state", 2 * hand.num_joints)
         blank = self.renderer.reference()
         self._image = self.DeclareAbstractState(AbstractValue.Make(blank))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
@@ -82,7 +86,7 @@ class TactileSensor(LeafSystem):
         roll, pitch = pose_from_normal(self._kinematics.R_HS(self._state.Eval(context)).T @ n_H)
         force = self._forces.Eval(context)[3 * i:3 * i + 3] @ n_H
         touching = self._distance.Eval(context)[i] < 0.0 and force > 0.0
-        return (hertz_depth(force, self._modulus) if touching else NO_CONTACT), roll, pitch
+        return (hertz_depth(force, self._modulus, self._radius) if touching else NO_CONTACT), roll, pitch
 
     def _update(self, context, state) -> None:
         frame_number = int(round(context.get_time() / self._period))
@@ -105,7 +109,8 @@ _Z, _ROLL, _PITCH, _E_SSIM, _CONTACT, _STATUS = range(6)
 class TactileEstimator(LeafSystem):
     """Camera frame -> processing -> CNN -> (z, roll, pitch) -> contact frame in the hand frame.
 
-    Inputs ``image`` (abstract uint8 frame) and ``finger_state`` (16). Every ``period`` seconds
+    Inputs ``image`` (abstract uint8 frame) and ``finger_state`` [q1; q2; v1; v2] of ``hand``.
+    Every ``period`` seconds
     the frame is processed (process.py), compared with the model's no-contact reference
     (e_SSIM) and, on contact, passed through the pose network. Outputs:
     ``contact_frame`` [t_x; t_y] (6) of finger ``finger`` in the hand frame, from the held pose
@@ -117,14 +122,14 @@ class TactileEstimator(LeafSystem):
     ValueError.
     """
 
-    def __init__(self, finger: int, model: PoseModel, period: float = 0.1,
-                 range_margin: float = 0.1):
+    def __init__(self, hand: Hand, finger: int, model: PoseModel, period: float,
+                 range_margin: float):
         super().__init__()
         self.finger, self.model, self._margin = finger, model, range_margin
-        self._y_ref = contact_frames.FINGER_Y[finger]
-        self._kinematics = _TipKinematics(finger)
+        self._y_ref = hand.finger_y[finger]
+        self._kinematics = _TipKinematics(hand, finger)
         self._image = self.DeclareAbstractInputPort("image", AbstractValue.Make(model.reference))
-        self._state = self.DeclareVectorInputPort("finger_state", 2 * NUM_JOINTS)
+        self._state = self.DeclareVectorInputPort("finger_state", 2 * hand.num_joints)
         initial = np.zeros(6)
         initial[_STATUS] = Status.NO_CONTACT
         self._estimate = self.DeclareDiscreteState(initial)
@@ -176,13 +181,12 @@ class TactileEstimator(LeafSystem):
         output.SetFromVector(np.concatenate(contact_frames.tangents_from_normal(n_H, self._y_ref)))
 
 
-def add_tactile_contact_frames(builder: DiagramBuilder, station,
-                               config: TactileConfig = TactileConfig()) -> OutputPort:
+def add_tactile_contact_frames(builder: DiagramBuilder, station: Station, rig: Rig) -> OutputPort:
     """Adds both fingertips' TactileSensor (reading the sim station's cheat ports) and
-    TactileEstimator, named ``tactile_sensor<i>`` / ``tactile_estimator<i>``; returns the
-    12-vector [t_x1, t_y1, t_x2, t_y2] port, the contract of ``contact_truth.contact_frames``."""
-    if config.weights and len(config.weights) != 2:
-        raise ValueError(f"tactile.weights: two files (finger 1, finger 2), got {config.weights}")
+    TactileEstimator for the rig's hand and ``scenario.tactile``, named ``tactile_sensor<i>`` /
+    ``tactile_estimator<i>``; returns the 12-vector [t_x1, t_y1, t_x2, t_y2] port, the contract
+    of ``contact_truth.contact_frames``."""
+    config, hand = rig.scenario.tactile, rig.hand
     mux = builder.AddNamedSystem("tactile_contact_frames", Multiplexer([6, 6]))
     for finger in range(2):
         sensor_id = finger + 1
@@ -190,14 +194,13 @@ def add_tactile_contact_frames(builder: DiagramBuilder, station,
         render = RenderConfig(**model.info["data"]["render"]) if "data" in model.info \
             else RenderConfig()
         sensor = builder.AddNamedSystem(f"tactile_sensor{sensor_id}", TactileSensor(
-            finger, config.camera_period, config.gel_modulus, config.seed, render))
+            hand, finger, config.camera_period, config.gel_modulus, config.seed, render))
         estimator = builder.AddNamedSystem(f"tactile_estimator{sensor_id}", TactileEstimator(
-            finger, model, config.estimator_period, config.range_margin))
+            hand, finger, model, config.estimator_period, config.range_margin))
         for name in ("contact_frames", "contact_forces", "signed_distance"):
-            builder.Connect(station.GetOutputPort(f"contact_truth.{name}"),
-                            sensor.GetInputPort(name))
+            builder.Connect(station.port(f"contact_truth.{name}"), sensor.GetInputPort(name))
         for system in (sensor, estimator):
-            builder.Connect(station.GetOutputPort("fingers.state_measured"),
+            builder.Connect(station.port("fingers.state_measured"),
                             system.GetInputPort("finger_state"))
         builder.Connect(sensor.GetOutputPort("image"), estimator.GetInputPort("image"))
         builder.Connect(estimator.GetOutputPort("contact_frame"), mux.get_input_port(finger))

@@ -1,20 +1,22 @@
-"""Station 3: the hand over LCM (hardware/README.md). Same ``fingers.*`` ports as the sim station,
-no cheat ports: what it knows comes off the wire."""
+"""Station 3: the hand over LCM (hardware/README.md), beside the wire protocol it speaks.
+
+Same ``fingers.*`` ports as the sim station, no cheat ports: what it knows comes off the wire."""
 
 from __future__ import annotations
 
 from pydrake.lcm import DrakeLcm
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 
-from pinch_drake.hand import finger_joints, make_finger_plant, scenario_hand
+from pinch_drake.hand import finger_joints
 from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.lcmtypes import (estop_t, hand_command_t, hand_status_t,
                                            tactile_image_t, tactile_pose_t)
 from pinch_drake.hardware.safety import CommandGuard, StatusMonitor, joint_limits
 from pinch_drake.hardware.translators import (EstopReceiver, HandCommandSender, HandStatusReceiver,
                                               TactileImageReceiver, TactilePoseReceiver, shared)
-from pinch_drake.scenario import Scenario
+from pinch_drake.rig import Rig
+from pinch_drake.station import Station
 
 SENSOR_IDS = (1, 2)
 
@@ -25,9 +27,17 @@ def joint_names(plant, instances) -> list[str]:
             for j in finger_joints(plant, instances)]
 
 
-def make_hardware_station(scenario: Scenario, lcm: DrakeLcm | None = None,
-                          config: HardwareConfig | None = None) -> Diagram:
-    """The hardware station on ``lcm`` (default: a DrakeLcm on ``config.lcm_url``).
+# Logged at the control period: logger name -> exported port.
+LOGGED = {
+    "reason": "safety.reason",
+    "status_age": "fingers.status_age",
+    "status_counts": "safety.status_counts",
+    "finger_state": "fingers.state_measured",
+}
+
+
+def make_hardware_station(rig: Rig, lcm: DrakeLcm, config: HardwareConfig) -> Station:
+    """The hardware station on ``lcm`` (a DrakeLcm on ``config.lcm_url``, or memq:// in tests).
 
     Inputs: ``fingers.torque_commanded`` [u1; u2], optional ``fingers.mode`` and
     ``fingers.position_commanded``. Outputs: ``fingers.state_measured`` [q1; q2; v1; v2],
@@ -35,11 +45,10 @@ def make_hardware_station(scenario: Scenario, lcm: DrakeLcm | None = None,
     ``tactile_<i>.image_valid``, ``tactile_<i>.pose`` [valid, contact, e_ssim, z, roll, pitch] for
     i = 1, 2, ``safety.reason`` (protocol.Reason) and ``safety.status_counts`` [accepted, rejected,
     out of order]. Commands are published every control period once a status has arrived.
+    No cheat ports; no initializer (its state comes off the wire).
     """
-    config = config or HardwareConfig()
-    lcm = lcm or DrakeLcm(config.lcm_url)
-    period = scenario.controller.control_period
-    plant, instances = make_finger_plant(scenario_hand(scenario))
+    period = rig.scenario.controller.control_period
+    plant, instances = rig.hand.kinematics.plant, rig.hand.kinematics.instances
     names = joint_names(plant, instances)
     n = len(names)
     builder = DiagramBuilder()
@@ -59,7 +68,7 @@ def make_hardware_station(scenario: Scenario, lcm: DrakeLcm | None = None,
         builder.Connect(status.GetOutputPort(port), monitor.GetInputPort(port))
     estop = subscribe(config.estop_channel, estop_t, EstopReceiver(), "estop_receiver")
 
-    limits = joint_limits(plant, instances, config, scenario.controller.r)
+    limits = joint_limits(plant, instances, config, rig.scenario.controller.r)
     guard = builder.AddNamedSystem("command_guard", CommandGuard(
         limits, period, config.stale_status, config.torque_rate_limit))
     builder.Connect(monitor.GetOutputPort("state_measured"), guard.GetInputPort("state_measured"))
@@ -88,6 +97,6 @@ def make_hardware_station(scenario: Scenario, lcm: DrakeLcm | None = None,
         pose = subscribe(f"{config.tactile_pose_channel}{i}", tactile_pose_t,
                          TactilePoseReceiver(i), f"tactile_{i}_pose_receiver")
         builder.ExportOutput(pose.get_output_port(), f"tactile_{i}.pose")
-    station = builder.Build()
-    station.set_name("station")
-    return station
+    diagram = builder.Build()
+    diagram.set_name("station")
+    return Station("hardware", diagram, frozenset(), dict(LOGGED))

@@ -14,7 +14,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from pinch_drake.scenario import ScenarioError, object_model_file
-from pinch_drake.station.convex import (Box, ConvexPolytope, ConvexShape, Cylinder, Ellipsoid,
+from pinch_drake.convex import (Box, ConvexPolytope, ConvexShape, Cylinder, Ellipsoid,
                                         Sphere)
 
 

@@ -1,0 +1,70 @@
+"""What the subcommands' parsers share: the scenario argument with its ``--set`` overrides,
+numbers that must be finite, and output files checked before any work."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from pinch_drake.output import check_output_path, plot_suffixes
+
+
+def add_scenario_argument(parser: argparse.ArgumentParser, default: str | None = None) -> None:
+    """The positional ``scenario`` (a YAML file or a bundled name; optional when ``default``) and
+    ``--set KEY=VALUE``, repeatable."""
+    if default is None:
+        parser.add_argument("scenario", help="a scenario YAML file or a bundled name "
+                                             "(e.g. sim_cube)")
+    else:
+        parser.add_argument("scenario", nargs="?", default=default,
+                            help=f"a scenario YAML file or a bundled name (default: {default})")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        dest="overrides",
+                        help="override a scenario field, the value read as YAML (e.g. --set "
+                             "controller.f_d=6 --set contact_frames=tactile); repeatable")
+
+
+def load_scenario_argument(args):
+    """The scenario ``args`` name, with its ``--set`` overrides, validated."""
+    from pinch_drake.scenario import load_scenario
+
+    return load_scenario(args.scenario, args.overrides)
+
+
+def positive_seconds(text: str) -> float:
+    """argparse type: a finite duration > 0 [s]."""
+    return _finite(text, lambda x: x > 0, "a finite duration > 0 s")
+
+
+def nonnegative_number(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    return _finite(text, lambda x: x >= 0, "a finite number >= 0")
+
+
+def positive_number(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    return _finite(text, lambda x: x > 0, "a finite number > 0")
+
+
+def _finite(text: str, ok, what: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"needs {what}, got '{text}'") from None
+    if not (math.isfinite(x) and ok(x)):
+        raise argparse.ArgumentTypeError(f"needs {what}, got {text}")
+    return x
+
+
+def check_outputs(args, json: str = "json", plot: str | None = "plot",
+                  others: dict | None = None) -> None:
+    """Checks, before any work, the output files the command was asked for: ``--json`` (.json),
+    ``--plot`` (a type matplotlib writes) and ``others`` (option name -> suffixes)."""
+    if json and getattr(args, json, None) is not None:
+        check_output_path(getattr(args, json), f"--{json}", (".json",))
+    if plot and getattr(args, plot, None) is not None:
+        check_output_path(getattr(args, plot), f"--{plot}", plot_suffixes())
+    for name, suffixes in (others or {}).items():
+        value = getattr(args, name, None)
+        if value is not None:
+            check_output_path(value, f"--{name.replace('_', '-')}", suffixes)
