@@ -1,6 +1,8 @@
 """Bad input to `pinch-drake simulate`: a user error is exit 2 and one stderr line naming the field or
 file; a simulation that blows up is exit 1, one line, and no --json file. No tracebacks."""
 
+import contextlib
+import io
 import shutil
 import subprocess
 import sys
@@ -8,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from pinch_drake.cli import main
 from pinch_drake.resources import ResourceError, model_path
 
 EXIT_USER_ERROR = 2
@@ -19,9 +22,19 @@ def cli() -> str:
     return str(beside) if beside.exists() else shutil.which("pinch-drake")
 
 
-def simulate(*args, cwd=None, duration="0.01"):
+def console(*args, cwd=None, duration="0.01"):
+    """`pinch-drake simulate` as a process: the console script a user runs."""
     return subprocess.run([cli(), "simulate", *args, "--duration", duration], cwd=cwd,
                           capture_output=True, text=True, timeout=120)
+
+
+def simulate(*args, duration="0.01"):
+    """`pinch-drake simulate` called in this process (cli.main), its exit code and output in the
+    shape of a finished process."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["simulate", *args, "--duration", duration])
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
 
 
 def scenario_file(tmp_path, text, name="bad.yaml"):
@@ -79,7 +92,7 @@ def test_unreachable_initial_tip_target_is_rejected(tmp_path):
 
 def test_missing_scenario_file_is_named(tmp_path):
     """A scenario path that does not exist is a user error naming it."""
-    assert_user_error(simulate(str(tmp_path / "nope.yaml")), "nope.yaml", "not found")
+    assert_user_error(console(str(tmp_path / "nope.yaml")), "nope.yaml", "not found")
 
 
 def test_unknown_scenario_name_lists_the_bundled_ones():
@@ -105,12 +118,13 @@ def test_diverging_simulation_exits_1_and_writes_no_json(tmp_path):
     path = scenario_file(tmp_path, "object:\n  position: [1.0e+200, 0, 0]\n"
                                    "initial:\n  q: [0, 0, 0.9, 0.65, 0, 0, 0.9, 0.65]\n")
     out = tmp_path / "metrics.json"
-    result = simulate(str(path), "--json", str(out), duration="0.1")
+    result = console(str(path), "--json", str(out), duration="0.1")
     assert_one_line_error(result, EXIT_FAILED, "diverged", "no results written")
     assert not out.exists()
     assert list(tmp_path.glob(".metrics*")) == []
 
 
+@pytest.mark.slow
 def test_lost_contact_exits_1_and_writes_no_json(tmp_path):
     """A frictionless cube under gravity slides out of the grasp: exit 1, one line saying
     'lost contact', no --json file."""

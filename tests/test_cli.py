@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from pinch_drake.cli import main
+
 JSON_KEYS = {"scenario", "sim_time_s", "wall_time_s", "real_time_factor", "converged",
              "settle_time_s", "initial_parallel_angle_deg", "parallel_angle_deg", "grasp_force_N",
              "force_error_rel", "final_joint_speed_max", "final_object_speed",
@@ -40,8 +42,6 @@ def test_simulate_writes_the_json_contract_and_the_plot(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json", "qdot.png"]
 
 
-def test_default_scenario_is_the_cube():
-    result = subprocess.run([cli(), "simulate", "--duration", "0.05"], capture_output=True,
-                            text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.startswith("sim_cube:")
+def test_default_scenario_is_the_cube(capsys):
+    assert main(["simulate", "--duration", "0.05"]) == 0
+    assert capsys.readouterr().out.startswith("sim_cube:")

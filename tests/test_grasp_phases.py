@@ -197,6 +197,7 @@ def grasp_run():
     return simulate(load_scenario("grasp_cube"), duration=1.2, progress=False)
 
 
+@pytest.mark.slow
 def test_grasp_cube_closes_detects_both_contacts_and_grasps(grasp_run):
     log = grasp_run
     phase = log.signals["phase"]
@@ -220,6 +221,7 @@ def test_grasp_cube_closes_detects_both_contacts_and_grasps(grasp_run):
     assert metrics["contact_lost_at_s"] is None and metrics["final_phase"] == "grasping"
 
 
+@pytest.mark.slow
 def test_tactile_contact_flags_switch_within_a_sensor_period_of_the_true_contact(grasp_run):
     scenario = load_scenario("grasp_cube_tactile")
     log = simulate(scenario, duration=0.7, progress=False)

@@ -68,8 +68,16 @@ wait $REPLAY
 kill -INT $LOGGER; wait $LOGGER || true
 """
 
-pytestmark = pytest.mark.skipif(not can_make_namespaces(),
-                                reason="needs root to create a network namespace")
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module", autouse=True)
+def network_namespaces():
+    """These tests make their own network namespace: without the privilege they fail, saying so
+    (a skipped end-to-end test would pass unseen)."""
+    if not can_make_namespaces():
+        pytest.fail("the end-to-end tests need root (or CAP_SYS_ADMIN) to create a network "
+                    "namespace; .ci/run runs them as root")
 
 
 @pytest.fixture(scope="module")

@@ -26,6 +26,7 @@ DURATION = "0.3"
 # 20); a screenshot normally takes 2 to 4 s, so a hung start is killed and the browser restarted.
 SCREENSHOT_ATTEMPTS = 4
 SCREENSHOT_TIMEOUT_S = 30
+pytestmark = pytest.mark.slow  # a browser per test
 
 # What MeshcatVisualizer(prefix="scene") and ContactVisualizer(prefix="contact_forces") create:
 # scene/<model instance>/<body>/<model instance>/<geometry>, and one folder per touching body pair.
@@ -65,7 +66,7 @@ def recording(tmp_path_factory) -> Path:
 def screenshot(url: str, tmp_path: Path) -> np.ndarray:
     """Headless chromium's view of url (software WebGL, no network but localhost), RGB in [0, 1]."""
     if not CHROMIUM.exists():
-        pytest.skip(f"{CHROMIUM} is not installed")
+        pytest.fail(f"{CHROMIUM} is not installed (Debian's chromium: .ci/run installs it)")
     failures = []
     for attempt in range(SCREENSHOT_ATTEMPTS):
         png = tmp_path / f"shot{attempt}.png"

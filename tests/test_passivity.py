@@ -11,6 +11,7 @@ import pytest
 
 from pinch_drake.analysis.linearization import linearize_at_equilibrium
 from pinch_drake.analysis.passivity import DVDT_TOLERANCE, verify_passivity
+from pinch_drake.cli import main
 from pinch_drake.contact_frames import normal, unpack
 from pinch_drake.control import PinchController, step_kernel
 from pinch_drake.control.frame_error import ContactFrameError
@@ -64,6 +65,7 @@ def test_dissipation_meter_agrees_with_the_logged_joint_speeds(cube):
     assert np.all(cube.energy.W >= -1e-12)
 
 
+@pytest.mark.slow
 def test_flipped_damping_fails_with_a_reason():
     result = verify_passivity(load_scenario("sim_cube"), "reference", 0.2, progress=False,
                               make_controller=FlippedDamping)
@@ -83,6 +85,7 @@ def test_linearisation_sees_the_flipped_damping(cube):
     assert good.equilibrium_residual < 1e-6 and bad.equilibrium_residual < 1e-6
 
 
+@pytest.mark.slow
 def test_sim_station_creates_no_energy():
     """With compliant tips V alone is not monotone; V plus the tips' elastic energy is."""
     result = verify_passivity(load_scenario("sim_cube"), "sim", 1.0, progress=False)
@@ -113,6 +116,7 @@ def test_frame_error_turns_each_frame_about_its_t_y():
     assert scenario.controller.frame_error_deg == [0.0, 0.0]
 
 
+@pytest.mark.slow
 def test_cli_reports_fail_with_exit_1_and_writes_the_figures(tmp_path):
     out = tmp_path / "p.json"
     run = cli("verify-passivity", "sim_cube", "--duration", "0.3", "--json", str(out))
@@ -137,6 +141,7 @@ def test_cli_bad_input_is_one_line(tmp_path, setting, field):
     assert not (tmp_path / "out.json").exists()
 
 
+@pytest.mark.slow
 def test_frame_error_experiment_compares_two_equilibria(tmp_path):
     out, plot = tmp_path / "e.json", tmp_path / "e.png"
     run = cli("experiment", "frame-error", "--duration", "0.3", "--json", str(out), "--plot",
@@ -164,7 +169,7 @@ def _object_sdf(folder, name: str, vertices, faces) -> None:
     (folder / f"{name}.yaml").write_text(f"name: {name}\nobject:\n  shape: {name}.sdf\n")
 
 
-def test_non_convex_and_degenerate_objects_are_one_line_errors(tmp_path):
+def test_non_convex_and_degenerate_objects_are_one_line_errors(tmp_path, capsys):
     L = [(0, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2)]
     prism = [(0.02 * x - 0.02, 0.02 * y - 0.02, 0.02 * z - 0.01) for z in (0, 1) for x, y in L]
     sides = [[k, (k + 1) % 6, (k + 1) % 6 + 6, k + 6] for k in range(6)]
@@ -173,12 +178,14 @@ def test_non_convex_and_degenerate_objects_are_one_line_errors(tmp_path):
                 [[0, 1, 3, 2]])
     for name, reason in (("l_prism", "not convex"), ("flat", "degenerate")):
         for command in ("verify-passivity", "simulate"):
-            run = cli(command, str(tmp_path / f"{name}.yaml"), "--duration", "0.1")
-            assert run.returncode == 2, run.stderr
-            lines = run.stderr.strip().splitlines()
+            code = main([command, str(tmp_path / f"{name}.yaml"), "--duration", "0.1"])
+            captured = capsys.readouterr()
+            assert code == 2, captured.err
+            lines = captured.err.strip().splitlines()
             assert len(lines) == 1 and f"object.shape: {name}.sdf" in lines[0] and reason in lines[0]
 
 
+@pytest.mark.slow
 def test_the_ellipsoid_is_grasped_on_both_stations():
     reference = verify_passivity(load_scenario("sim_ellipsoid"), "reference", 0.5, progress=False)
     sim = verify_passivity(load_scenario("sim_ellipsoid"), "sim", 0.5, progress=False)
@@ -194,6 +201,7 @@ def test_the_ellipsoid_is_grasped_on_both_stations():
         assert eq.force_error_rel[-1] < 0.2
 
 
+@pytest.mark.slow
 def test_frame_errors_about_t_y_are_invisible_to_a_planar_grasp():
     """Why the robustness run's outcome hangs on the start being out of plane (README,
     "Fig. sysfp090err"): with every tip, normal and t1t2 in the x-z plane, the mirror frames have

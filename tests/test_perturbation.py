@@ -86,6 +86,7 @@ def test_recovery_is_the_time_after_each_pulse_until_the_joints_stay_still():
     assert pulse_end(pulses[0]) == pytest.approx(1.2)
 
 
+@pytest.mark.slow
 def test_a_push_that_breaks_the_grasp_is_reported_and_fails(tmp_path, capsys):
     """10 N pulling finger 2 away from the cube (f_d = 4 N): the tip lets go; exit 1, the JSON
     and the figure say so."""
@@ -140,6 +141,7 @@ def test_contact_normal_forces_are_the_contact_results_along_their_own_normals()
     assert np.all(normal > 1.0) and np.all(normal <= np.linalg.norm(forces, axis=1))
 
 
+@pytest.mark.slow
 def test_a_heavy_cube_on_slippery_tips_slips_at_the_friction_cone():
     """300 g in tips of friction 0.2 squeezed with 4 N: the weight (2.9 N) exceeds what the two
     cones carry (1.6 N), so the tips slide, with |f_t|/f_n at mu; the model's 2.1 g cube with

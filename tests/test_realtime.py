@@ -82,6 +82,7 @@ def assert_user_error(result, *names):
         assert name in lines[0], lines[0]
 
 
+@pytest.mark.slow
 def test_bad_priority_and_cpu_are_one_line_errors():
     assert_user_error(cli("--fifo-priority", "0"), "--fifo-priority", "1..99")
     assert_user_error(cli("--cpu", str(os.cpu_count() + 7)), "--cpu")

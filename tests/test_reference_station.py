@@ -16,7 +16,6 @@ from pinch_drake.diagram import build_closed_loop, make_station
 from pinch_drake.resources import model_path
 from pinch_drake.rig import resolve
 from pinch_drake.scenario import ScenarioError, load_scenario
-from pinch_drake.simulation import simulate
 from pinch_drake.hand import make_hand
 from pinch_drake.convex import (Box, ConvexPolytope, Ellipsoid, ImplicitConvexShape,
                                         Sphere)
@@ -108,12 +107,14 @@ def test_grasp_force_approaches_f_d(cube_run):
     assert np.allclose(np.sum(f[:3] * n1, axis=0), lam[0], atol=1e-9)
 
 
-def test_agrees_with_the_sim_station(cube_run):
+def test_agrees_with_the_sim_station(cube_run, cube_3s):
     """The compliant sim station is close to the rigid model: after 1 s the grasp forces agree
     within 0.2 % and the angle between t1t2 and c1c2 within 0.1 deg."""
     scenario, _, log, _ = cube_run
-    sim = simulate(scenario, duration=1.0, progress=False)
-    ref, comp = (equilibrium_series(s, scenario.controller.f_d, HAND) for s in (log, sim.signals))
+    upto = cube_3s.t <= log["t"][-1] + 1e-9
+    sim = {name: signal[:, upto] for name, signal in cube_3s.signals.items()}
+    assert cube_3s.t[upto][-1] == pytest.approx(1.0)
+    ref, comp = (equilibrium_series(s, scenario.controller.f_d, HAND) for s in (log, sim))
     assert np.allclose(ref.grasp_force[:, -1], comp.grasp_force[:, -1], rtol=2e-3)
     assert abs(ref.parallel_angle_deg[-1] - comp.parallel_angle_deg[-1]) < 0.1
 
@@ -156,6 +157,7 @@ def test_energy_balance(cube_run):
     assert storage_residual < 5e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["sim_trapezoid", "sim_sphere"])
 def test_other_objects_stay_on_the_manifold(name):
     scenario, _, log, _ = run_closed_loop(name, 0.2)

@@ -11,15 +11,17 @@ from pinch_drake.scenario import load_scenario
 from pinch_drake.simulation import simulate
 
 
-@pytest.fixture(scope="module")
-def cube_run():
-    return simulate(load_scenario("sim_cube"), duration=3.0, progress=False)
+@pytest.fixture
+def cube_run(cube_3s):
+    return cube_3s
 
 
-@pytest.mark.parametrize("name", ["sim_cube", "sim_trapezoid", "sim_sphere"])
-def test_each_object_heads_for_the_equilibrium_manifold(name):
+@pytest.mark.parametrize("name", ["sim_cube",
+                                  pytest.param("sim_trapezoid", marks=pytest.mark.slow),
+                                  pytest.param("sim_sphere", marks=pytest.mark.slow)])
+def test_each_object_heads_for_the_equilibrium_manifold(simulated, name):
     """In 3 s the grasp force approaches f_d, t1t2 turns towards c1c2 and motion dies out."""
-    log = simulate(load_scenario(name), duration=3.0, progress=False)
+    log = simulated(name, 3.0)
     f_d = log.scenario.controller.f_d
     eq = equilibrium_series(log.signals, f_d, log.rig.hand)
     m = compute_metrics(log)

@@ -106,6 +106,7 @@ def test_another_pair_turns_its_base_joints_towards_each_other():
     assert abs(np.linalg.norm(d[:2] - (d[:2] @ line[:2]) * line[:2])) < 1e-9  # in one plane
 
 
+@pytest.mark.slow
 def test_smg_cube_closes_the_grasp_in_sim():
     """0.6 s of sim_smg_cube: both tips press with about f_d = 10 N and t1t2 turns towards c1c2."""
     log = simulate(load_scenario("sim_smg_cube"), duration=0.6, progress=False)

@@ -219,6 +219,7 @@ def _without_wall_times(record: dict) -> dict:
     return {k: v for k, v in record.items() if k != "timing"}
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_the_same_metrics_as_the_process_pool(tmp_path):
     """The same sweep on a loopback LocalCluster and on a 2-process pool: identical records
     (wall times aside), and a summary with its table, CSVs and figures."""
@@ -255,6 +256,7 @@ def test_dask_cluster_gives_the_same_metrics_as_the_process_pool(tmp_path):
         ["polytope_5.obj", "polytope_5.sdf", "polytope_6.obj", "polytope_6.sdf"]
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_without_losing_or_repeating_runs(tmp_path):
     """SIGKILL to the sweep and its workers after some runs are saved; the rerun keeps every
     saved record as it was, runs exactly the others, and the sweep ends complete."""

@@ -18,6 +18,7 @@ def run(capsys, *argv):
     return code, out, err
 
 
+@pytest.mark.slow
 def test_collect_train_evaluate_end_to_end(tmp_path, capsys):
     data, weights = tmp_path / "data", tmp_path / "tiny.pt"
     code, out, _ = run(capsys, "collect", "--sensor", "2", "--samples", "48", "--seed", "5",

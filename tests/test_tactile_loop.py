@@ -1,10 +1,13 @@
 """The controller on contact frames from the simulated TacTips (scenario contact_frames: tactile)."""
 
+import pytest
+
 from pinch_drake.analysis.metrics import compute_metrics
 from pinch_drake.scenario import load_scenario
 from pinch_drake.simulation import simulate
 
 
+@pytest.mark.slow
 def test_cube_grasp_closes_on_tactile_frames():
     scenario = load_scenario("sim_cube_tactile")
     assert scenario.contact_frames == "tactile"

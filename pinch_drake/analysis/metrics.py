@@ -141,12 +141,14 @@ def frame_errors_deg(log: SimulationLog) -> list[dict] | None:
     """Per finger, how far the frames the controller got (``measured_frames``) were from the true
     ones: the angle of the rotation between the two (t_x, t_y, n_z) frames, over the samples
     from the tactile estimators' first estimate on (max, mean, final). None when the controller
-    had the true frames."""
+    had the true frames, or the run ended before the first estimate."""
     if "measured_frames" not in log.signals:
         return None
     measured, true = log.signals["measured_frames"], log.signals["contact_frames"]
     first = log.scenario.tactile.estimator_period if log.scenario.contact_frames == "tactile" else 0
     estimated = np.flatnonzero(log.t >= first)
+    if estimated.size == 0:
+        return None
     out = []
     for i in range(2):
         angles = []
