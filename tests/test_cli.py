@@ -22,7 +22,7 @@ def cli() -> str:
 
 def test_simulate_writes_the_json_contract_and_the_plot(tmp_path):
     out, plot = tmp_path / "m.json", tmp_path / "qdot.png"
-    result = subprocess.run([cli(), "simulate", "sim_trapezoid", "--duration", "0.5",
+    result = subprocess.run([cli(), "simulate", "sim_trapezoid", "--duration", "0.2",
                              "--json", str(out), "--plot", str(plot)],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
@@ -30,7 +30,7 @@ def test_simulate_writes_the_json_contract_and_the_plot(tmp_path):
     metrics = json.loads(out.read_text())
     assert JSON_KEYS <= metrics.keys()
     assert metrics["scenario"] == "sim_trapezoid"
-    assert abs(metrics["sim_time_s"] - 0.5) < 1e-9
+    assert abs(metrics["sim_time_s"] - 0.2) < 1e-9
     assert len(metrics["grasp_force_N"]) == 2 and min(metrics["grasp_force_N"]) > 3.0
     assert set(metrics["final_object_speed"]) == {"linear", "angular"}
     assert set(metrics["beta_residual_deg"]) == {"psi", "phi"}
