@@ -12,7 +12,11 @@ from pinch_drake.resources import ResourceError
 from pinch_drake.tactile.model import load_model
 from pinch_drake.tactile.pose import PoseRanges, normal_from_pose
 from pinch_drake.tactile.process import process_frame
-from pinch_drake.tactile.render import NO_CONTACT, TacTipRenderer
+from pinch_drake.tactile.render import KINEMATIC, NO_CONTACT, RenderConfig, TacTipRenderer
+
+# The estimator's logic is tested on the kinematic model's frames, which its stub threshold
+# (0.06) separates; the gel model's no-contact e_SSIM reaches 0.059 (docs/tactile_gel.md).
+FRAMES = RenderConfig(**KINEMATIC)
 from pinch_drake.tactile.systems import (Status, TactileEstimator, TactileSensor, hertz_depth)
 
 Q = np.concatenate([NOMINAL_FINGER_Q, NOMINAL_FINGER_Q])
@@ -31,7 +35,7 @@ class StubModel:
     """Stands in for a PoseModel: a fixed network output, sensor 1's reference and ranges."""
 
     def __init__(self, output):
-        renderer = TacTipRenderer(1)
+        renderer = TacTipRenderer(1, FRAMES)
         self.reference = process_frame(renderer.reference(np.random.default_rng(0)))
         self.ssim_threshold, self.ranges, self.output = 0.06, PoseRanges(), np.asarray(output)
 
@@ -50,7 +54,7 @@ def updated(estimator, frame, times=1):
 
 
 def frame(pose, seed=1):
-    return TacTipRenderer(1).render(*pose, np.random.default_rng(seed))
+    return TacTipRenderer(1, FRAMES).render(*pose, np.random.default_rng(seed))
 
 
 @pytest.mark.parametrize("finger", [0, 1])
