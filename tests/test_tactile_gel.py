@@ -235,3 +235,43 @@ def test_geometry_from_station_shapes():
     edge = contact_geometry_from_shape(box, R_SO, [0.0, 0.0, 0.015 + 0.02 * math.sqrt(2)],
                                        1e-3, n)
     assert edge.kind == "edge"
+
+
+def test_sensor_passes_the_tangential_load_and_the_sphere_to_the_gel():
+    from pinch_drake import contact_frames
+    from pinch_drake.hand import NOMINAL_FINGER_Q, make_finger_plant, tip_frames
+    from pinch_drake.tactile.systems import TactileSensor
+
+    q = np.concatenate([NOMINAL_FINGER_Q, NOMINAL_FINGER_Q])
+    state = np.concatenate([q, np.zeros(8)])
+    plant, instances = make_finger_plant()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    R_HS = tip_frames(plant, instances)[0].CalcPoseInWorld(context).rotation().matrix()
+    n_H = R_HS @ np.array([0.0, 0.0, 1.0])
+    t_x, t_y = contact_frames.tangents_from_normal(n_H, contact_frames.FINGER_Y[0])
+    frames = np.concatenate([t_x, t_y, [1, 0, 0, 0, 1, 0]])
+    forces = np.concatenate([4.0 * n_H + 0.5 * t_x, np.zeros(3)])
+    sensor = TactileSensor(0, period=0.05, gel_modulus=2.5e5, object_radius=0.02)
+    sensor_context = sensor.CreateDefaultContext()
+    for name, value in (("contact_frames", frames), ("contact_forces", forces),
+                        ("signed_distance", np.array([-2e-4, 0.01])), ("finger_state", state)):
+        sensor.GetInputPort(name).FixValue(sensor_context, value)
+    geometry = sensor.contact_geometry(sensor_context)
+    assert geometry.kind == "sphere" and geometry.curvature == pytest.approx(50.0)
+    assert np.allclose(geometry.tangential_force, -0.5 * R_HS.T @ t_x, atol=1e-9)
+    image = sensor.GetOutputPort("image").Eval(sensor_context)
+    assert image.shape == (270, 480)
+    calm = sensor.renderer.render_contact(ContactGeometry.sphere(
+        geometry.depth, geometry.normal, 0.02))
+    assert np.abs(image.astype(int) - calm).mean() > 0.5  # the shear shows
+
+
+def test_ellipses_are_foreshortened_along_the_radial_direction(renderer):
+    state = renderer.marker_state(ContactGeometry(-1.0))
+    outer = slice(len(state["angle"]) - 36, None)
+    radial = state["centre"][outer] - renderer._centre
+    major = np.radians(state["angle"][outer])
+    cosine = np.abs(np.cos(major) * radial[:, 0] + np.sin(major) * radial[:, 1]) / np.linalg.norm(
+        radial, axis=1)
+    assert np.all(cosine < 0.3)  # the major axis runs round the rim

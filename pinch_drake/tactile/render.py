@@ -63,7 +63,7 @@ class RenderConfig:
     outer_ring_polar_deg: float = 70.0
     marker_radius: float = 0.0006  # the pin tip disc (kinematic model: the marker dot)
     camera_below_centre: float = 0.008
-    focal_per_width: float = 0.24  # focal length / image width (about 130 deg across)
+    focal_per_width: float = 0.30  # focal length / image width (kinematic model: 0.24)
     scale: int = 2
     membrane: float = 40.0
     marker: float = 215.0
@@ -201,6 +201,7 @@ class TacTipRenderer:
                                np.zeros(c.leds)], axis=1)
         self._led_gains = fab.led_gains[:c.leds]
         self._background, self._gain = self._gel_membrane_image()
+        self._lit_background = self._background * self._gain
         self._bank = _noise_bank(sensor_id, width * height)
         self.gel.table(ContactGeometry(1e-3))  # the flat-contact responses, built once
 
@@ -321,25 +322,34 @@ class TacTipRenderer:
         c = self.config
         pins = self.gel.pins(geometry)
         tips = self._tips_at_rest + pins.displacement
-        facing = -pins.direction  # the tip's disc faces back along the pin, into the dome
-        a1 = np.cross(facing, np.array([0.0, 0.0, 1.0]))
-        a1_norm = np.linalg.norm(a1, axis=1)
-        a1 = np.where(a1_norm[:, None] > 1e-9, a1 / np.maximum(a1_norm, 1e-9)[:, None],
-                      np.array([1.0, 0.0, 0.0]))
-        a2 = np.cross(facing, a1)
+        fx, fy, fz = (-pins.direction).T  # the tip's disc faces back along the pin, inwards
+        # Two radii of the disc: a1 = facing x e_z (horizontal), a2 = facing x a1 (written
+        # out: np.cross on (N, 3) costs more than the rest of this function).
+        norm = np.sqrt(fx * fx + fy * fy)
+        flat = norm < 1e-9
+        a1x = np.where(flat, 1.0, fy / np.where(flat, 1.0, norm))
+        a1y = np.where(flat, 0.0, -fx / np.where(flat, 1.0, norm))
+        a1 = np.stack([a1x, a1y, np.zeros_like(a1x)], axis=1)
+        a2 = np.stack([-fz * a1y, fz * a1x, fx * a1y - fy * a1x], axis=1)
         r = c.marker_radius
         points = np.concatenate([tips, tips + r * a1, tips + r * a2])
         projected, _ = cv2.projectPoints(points, self._rvec, self._tvec, self._camera_matrix,
                                          self._distortion)
         projected = projected.reshape(3, -1, 2)
         centre = projected[0]
-        M = np.stack([projected[1] - centre, projected[2] - centre], axis=2)  # conjugate radii
-        U, sigma, _ = np.linalg.svd(M)
-        angle = np.degrees(np.arctan2(U[:, 1, 0], U[:, 0, 0]))
+        # The ellipse with conjugate radii f1, f2 (the columns of M): its semi-axes are M's
+        # singular values, its major axis M's first left singular vector (2 x 2 in closed
+        # form: batched np.linalg.svd costs 0.5 ms here).
+        (m00, m10), (m01, m11) = (projected[1] - centre).T, (projected[2] - centre).T
+        e, f = (m00 + m11) / 2, (m00 - m11) / 2
+        g, h = (m10 + m01) / 2, (m10 - m01) / 2
+        q, w = np.hypot(e, h), np.hypot(f, g)
+        axes = np.stack([q + w, np.abs(q - w)], axis=1)
+        angle = np.degrees((np.arctan2(g, f) + np.arctan2(h, e)) / 2)
         p_C = (tips - self._p_SC) @ self._R_CS.T
-        visible = p_C[:, 2] / np.linalg.norm(p_C, axis=1) > self._field_stop
-        diffuse, spec = self._light(tips, facing, specular=True)
-        return dict(tips=tips, centre=centre, axes=sigma, angle=angle, visible=visible,
+        visible = p_C[:, 2] / np.sqrt(np.einsum("ij,ij->i", p_C, p_C)) > self._field_stop
+        diffuse, spec = self._light(tips, -pins.direction, specular=True)
+        return dict(tips=tips, centre=centre, axes=axes, angle=angle, visible=visible,
                     brightness=np.clip(0.95 + 0.25 * diffuse, 0.0, 1.15), highlight=spec)
 
     def _gel_render(self, geometry: ContactGeometry, rng) -> np.ndarray:
@@ -348,33 +358,34 @@ class TacTipRenderer:
         width, height = c.size
         layer = np.zeros((height, width), np.float32)
         centre = state["centre"]
-        ok = state["visible"] & np.all(np.isfinite(centre), axis=1)
-        iu = np.clip(centre[:, 0].astype(int), 0, width - 1)
-        iv = np.clip(centre[:, 1].astype(int), 0, height - 1)
-        local = self._background[iv, iu]
-        colour = c.marker * state["brightness"] - local
         one = 1 << _SHIFT
-        fixed = np.round(centre * one).astype(np.int64)
-        axes = np.maximum(np.round(state["axes"] * one), 1).astype(np.int64)
-        spot = state["highlight"] * c.highlight
-        for k in np.flatnonzero(ok):
-            u, v = int(fixed[k, 0]), int(fixed[k, 1])
-            if not (-one * 8 < u < one * (width + 8) and -one * 8 < v < one * (height + 8)):
-                continue
-            cv2.ellipse(layer, (u, v), (int(axes[k, 0]), int(axes[k, 1])), float(state["angle"][k]),
-                        0.0, 360.0, float(colour[k]), -1, cv2.LINE_AA, _SHIFT)
-            if spot[k] > 2.0:
-                cv2.ellipse(layer, (u, v), (int(axes[k, 0]) * 2 // 5, int(axes[k, 1]) * 2 // 5),
-                            float(state["angle"][k]), 0.0, 360.0, float(spot[k]), -1,
-                            cv2.LINE_AA, _SHIFT)
+        ok = (state["visible"] & np.all(np.isfinite(centre), axis=1)
+              & (centre[:, 0] > -8) & (centre[:, 0] < width + 8)
+              & (centre[:, 1] > -8) & (centre[:, 1] < height + 8))
+        iu = np.clip(centre[ok, 0].astype(int), 0, width - 1)
+        iv = np.clip(centre[ok, 1].astype(int), 0, height - 1)
+        colour = (c.marker * state["brightness"][ok] - self._background[iv, iu]).tolist()
+        fixed = np.round(centre[ok] * one).astype(np.int64).tolist()
+        axes = np.maximum(np.round(state["axes"][ok] * one), 1).astype(np.int64)
+        small = (axes * 2 // 5).tolist()
+        axes = axes.tolist()
+        angle = state["angle"][ok].tolist()
+        spot = (state["highlight"][ok] * c.highlight).tolist()
+        ellipse, aa = cv2.ellipse, cv2.LINE_AA
+        for (u, v), ax, sm, an, co, sp in zip(fixed, axes, small, angle, colour, spot):
+            ellipse(layer, (u, v), ax, an, 0.0, 360.0, co, -1, aa, _SHIFT)
+            if sp > 2.0:
+                ellipse(layer, (u, v), sm, an, 0.0, 360.0, sp, -1, aa, _SHIFT)
         layer = cv2.GaussianBlur(layer, (0, 0), c.blur_px_at_240 * c.scale)
-        image = (self._background + layer) * self._gain
+        image = cv2.multiply(layer, self._gain)
+        image += self._lit_background
         if rng is not None and c.noise > 0:
             size = width * height
             start = int(rng.integers(0, len(self._bank) - size))
             image += (c.noise * (1.0 if rng.random() < 0.5 else -1.0)) * self._bank[
                 start:start + size].reshape(height, width)
-        return np.clip(image, 0, 255).astype(np.uint8)
+        np.clip(image, 0, 255, out=image)
+        return image.astype(np.uint8)
 
     # ---- the interface ----------------------------------------------------------------------
 

@@ -19,6 +19,7 @@ from pinch_drake import contact_frames
 from pinch_drake.hand import NUM_JOINTS, TIP_RADIUS, make_finger_plant, tip_frames
 from pinch_drake.tactile.config import TactileConfig
 from pinch_drake.tactile.contact import e_ssim
+from pinch_drake.tactile.geometry import ContactGeometry
 from pinch_drake.tactile.model import PoseModel, load_model
 from pinch_drake.tactile.pose import normal_from_pose, pose_from_normal
 from pinch_drake.tactile.process import check_frame, process_frame
@@ -51,11 +52,15 @@ class TactileSensor(LeafSystem):
     numpy array), re-rendered every ``period`` seconds and at initialisation. The contact pose is
     the truth's n_z in the sensor frame; the depth is hertz_depth of the normal force while the
     tip touches. Camera noise is seeded by (seed, sensor id, frame number): reruns are identical.
+    A gel-model renderer (render.py) also gets the tangential part of the contact force and,
+    when ``object_radius`` is given (a sphere object), the object's curvature: see
+    ``contact_geometry``.
     """
 
     def __init__(self, finger: int, period: float, gel_modulus: float, seed: int = 0,
-                 render: RenderConfig = RenderConfig()):
+                 render: RenderConfig = RenderConfig(), object_radius: float | None = None):
         super().__init__()
+        self._curvature = 0.0 if object_radius is None else 1.0 / object_radius
         self.finger, self.sensor_id = finger, finger + 1
         self._period, self._modulus, self._seed = period, gel_modulus, seed
         self.renderer = TacTipRenderer(self.sensor_id, render)
@@ -84,10 +89,24 @@ class TactileSensor(LeafSystem):
         touching = self._distance.Eval(context)[i] < 0.0 and force > 0.0
         return (hertz_depth(force, self._modulus) if touching else NO_CONTACT), roll, pitch
 
+    def contact_geometry(self, context) -> ContactGeometry:
+        """contact_pose's depth and normal, with the force's tangential part as the load on the
+        gel (the tip pushes the object with f, the object the gel with -f) in the sensor frame
+        and the object's curvature."""
+        z, roll, pitch = self.contact_pose(context)
+        i = self.finger
+        R_HS = self._kinematics.R_HS(self._state.Eval(context))
+        on_gel = -(R_HS.T @ self._forces.Eval(context)[3 * i:3 * i + 3])
+        return ContactGeometry.from_pose(z, roll, pitch, curvature=self._curvature,
+                                         tangential_force=on_gel if z > 0 else np.zeros(3))
+
     def _update(self, context, state) -> None:
         frame_number = int(round(context.get_time() / self._period))
         rng = np.random.default_rng([self._seed, self.sensor_id, frame_number])
-        image = self.renderer.render(*self.contact_pose(context), rng)
+        if self.renderer.config.model == "gel":
+            image = self.renderer.render_contact(self.contact_geometry(context), rng)
+        else:
+            image = self.renderer.render(*self.contact_pose(context), rng)
         state.get_mutable_abstract_state(self._image).set_value(image)
 
 
