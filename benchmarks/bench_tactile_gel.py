@@ -1,9 +1,11 @@
 """What the gel renderer's frames tell about the pose: the marker displacement field's
 sensitivity to z, roll and pitch (image px per mm and per degree, mean over markers, central
 differences at poses drawn from the paper's ranges) for the gel and the kinematic model, and
-how the shipped networks (trained on the kinematic model) do on gel frames.
+how the shipped networks (trained on the kinematic model) do on gel frames, and a 5-nearest-
+neighbour pixel lookup's MAE on each model's frames.
 
-    python benchmarks/bench_tactile_gel.py [--sensor 1] [--poses 40] [--frames 200] [--json FILE]
+    python benchmarks/bench_tactile_gel.py [--sensor 1] [--poses 40] [--frames 200]
+        [--knn-train 2000] [--json FILE]
 """
 
 from __future__ import annotations
@@ -73,12 +75,34 @@ def shipped_on_gel(sensor: int, frames: int, seed: int) -> dict:
     return result
 
 
+def knn_baseline(sensor: int, train: int, test: int, seed: int) -> dict:
+    """MAE of a 5-nearest-neighbour lookup on processed pixels (mean of the neighbours' poses)
+    against ``train`` presses, on ``test`` held-out presses, per renderer: how much of the
+    task a lookup table solves (issue 13's criterion: a network must beat it by 3 x)."""
+    from pinch_drake.tactile.data import collect
+
+    out = {}
+    for name, config in (("gel", RenderConfig()), ("kinematic", RenderConfig(**KINEMATIC))):
+        known = collect(sensor, train, seed, PoseRanges(), config)
+        query = collect(sensor, test, seed + 1, PoseRanges(), config)
+        A = known.images.reshape(train, -1).astype(np.float32)
+        B = query.images.reshape(test, -1).astype(np.float32)
+        d2 = (B * B).sum(1)[:, None] - 2 * B @ A.T + (A * A).sum(1)[None, :]
+        nearest = np.argsort(d2, axis=1)[:, :5]
+        error = np.abs(known.poses[nearest].mean(axis=1) - query.poses)
+        out[name] = {"z_mm": float(error[:, 0].mean() * 1e3),
+                     "roll_deg": float(np.degrees(error[:, 1].mean())),
+                     "pitch_deg": float(np.degrees(error[:, 2].mean()))}
+    return out
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sensor", type=int, default=1, choices=(1, 2))
     parser.add_argument("--poses", type=int, default=40)
     parser.add_argument("--frames", type=int, default=200)
     parser.add_argument("--seed", type=int, default=424242)
+    parser.add_argument("--knn-train", type=int, default=2000)
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args(argv)
     start = time.perf_counter()
@@ -97,6 +121,10 @@ def main(argv=None) -> int:
         print(f"shipped sensor{args.sensor}.pt on {name} frames: MAE z {m['z_mm']:.3f} mm, roll "
               f"{m['roll_deg']:.2f} deg, pitch {m['pitch_deg']:.2f} deg; "
               f"{100 * r['in_range']:.0f} % in range ({args.frames} frames, seed {args.seed})")
+    figures["knn"] = knn = knn_baseline(args.sensor, args.knn_train, args.frames, args.seed)
+    for name, m in knn.items():
+        print(f"5-NN pixel lookup on {name} frames ({args.knn_train} presses): MAE z "
+              f"{m['z_mm']:.3f} mm, roll {m['roll_deg']:.2f} deg, pitch {m['pitch_deg']:.2f} deg")
     figures["load_average_before_after"] = [load_before[0], os.getloadavg()[0]]
     figures["wall_s"] = time.perf_counter() - start
     if args.json:

@@ -275,3 +275,12 @@ def test_ellipses_are_foreshortened_along_the_radial_direction(renderer):
     cosine = np.abs(np.cos(major) * radial[:, 0] + np.sin(major) * radial[:, 1]) / np.linalg.norm(
         radial, axis=1)
     assert np.all(cosine < 0.3)  # the major axis runs round the rim
+
+
+def test_collected_data_use_the_gel_model_by_default():
+    from pinch_drake.tactile.data import collect
+
+    data = collect(1, 3, 0)
+    config = RenderConfig(**data.config["render"])
+    assert config.model == "gel" and config.spread is None
+    assert data.images.shape == (3, 135, 240)

@@ -86,7 +86,7 @@ def test_processing_rejects_wrong_frames(frame, message):
 
 def test_e_ssim_grows_with_depth_and_separates_contact():
     # The kinematic model's frames: on the gel model's a 0.5 mm press is at the camera-noise
-    # floor of e_SSIM (0.053 against 0.059 for no contact, docs/tactile_gel.md), which the
+    # floor of e_SSIM (0.061 against up to 0.062 for no contact, docs/tactile_gel.md), which the
     # adaptive contact detection of issue 13 item 3 has to handle.
     renderer = TacTipRenderer(2, RenderConfig(**KINEMATIC))
     reference = process_frame(renderer.reference(np.random.default_rng(0)))

@@ -15,7 +15,7 @@ from pinch_drake.tactile.process import process_frame
 from pinch_drake.tactile.render import KINEMATIC, NO_CONTACT, RenderConfig, TacTipRenderer
 
 # The estimator's logic is tested on the kinematic model's frames, which its stub threshold
-# (0.06) separates; the gel model's no-contact e_SSIM reaches 0.059 (docs/tactile_gel.md).
+# (0.06) separates; the gel model's no-contact e_SSIM reaches 0.062 (docs/tactile_gel.md).
 FRAMES = RenderConfig(**KINEMATIC)
 from pinch_drake.tactile.systems import (Status, TactileEstimator, TactileSensor, hertz_depth)
 

@@ -107,7 +107,8 @@ class RenderConfig:
         return 1 + 3 * self.rings * (self.rings + 1)
 
 
-KINEMATIC = dict(spread=0.0003, dilation=0.4, shear=2.0)  # the shipped networks' settings
+# The kinematic model as the shipped networks' data configurations set it (models/tactile/*.json).
+KINEMATIC = dict(spread=0.0003, dilation=0.4, shear=2.0, focal_per_width=0.24, blur_px_at_240=0.5)
 
 
 @dc.dataclass(frozen=True)
