@@ -284,3 +284,13 @@ def test_collected_data_use_the_gel_model_by_default():
     config = RenderConfig(**data.config["render"])
     assert config.model == "gel" and config.spread is None
     assert data.images.shape == (3, 135, 240)
+
+
+def test_a_load_beyond_friction_slides():
+    """|Q| above mu P moves the pins no further than |Q| = mu P (the gel cannot hold more)."""
+    renderer = TacTipRenderer(1)
+    P = renderer.gel.normal_force(ContactGeometry.from_pose(1e-3, 0.0, 0.0))
+    tips = [renderer.marker_state(ContactGeometry.from_pose(
+        1e-3, 0.0, 0.0, tangential_force=[q, 0.0, 0.0]))["tips"] for q in (P, 3 * P, 0.5 * P)]
+    assert np.allclose(tips[0], tips[1])
+    assert not np.allclose(tips[0], tips[2])

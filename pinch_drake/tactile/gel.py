@@ -36,7 +36,7 @@ Model (docs/tactile_gel.md has the derivation and the checks):
   For axisymmetric contacts (a plane or a sphere on the dome) a tangential load Q below the
   friction limit mu P gives the partial-slip traction q = mu [p(delta) - p(delta_c)] with
   P(delta_c) = P - |Q| / mu (Ciavarella 1998, Jaeger 1998; Cattaneo-Mindlin's for Hertz,
-  Johnson eq. 7.39); elsewhere, and when sliding, q = (Q / P) p.
+  Johnson eq. 7.39); elsewhere q = (Q / P) p; either way |Q| is capped at mu P (sliding).
 - **Known answer.** On a half-space (h = inf) a sphere of radius R pressed with force F gives
   Hertz's contact radius a = (3 F R / 4 E*)^(1/3), approach a^2 / R and the surface profile of
   Johnson eq. 3.42; tests/test_tactile_gel.py checks the solver against them within 10 %.
@@ -436,7 +436,8 @@ class AxisymmetricTable:
     distance ``s`` (S,) from the contact point: ``force`` (J,) [N]; for the normal load the
     gel's w, dw/ds and outward u_s (J, S); for a tangential traction shaped like the pressure,
     per newton along x: u_x on the ray along x (A + B) and across it (A - B), and w, dw/ds on
-    the ray along x (C, C'). Built by ``axisymmetric_table``."""
+    the ray along x (C, C'). Built by ``axisymmetric_table``; approaches beyond the last
+    (6 mm, 40 % of the dome's radius) are read as the last."""
 
     depths: np.ndarray
     s: np.ndarray
@@ -605,8 +606,8 @@ class DomeGel:
             if q < self.friction * P:  # partial slip: mu [P T(depth) - P_c T(depth_c)]
                 terms = [(self.friction * P, depth),
                          (-(self.friction * P - q), table.depth_at(P - q / self.friction))]
-            else:  # sliding: the traction is (Q / P) p
-                terms = [(q, depth)]
+            else:  # sliding: the traction is mu p, whatever more the load asks for
+                terms = [(self.friction * P, depth)]
             cos, sin = np.cos(theta), np.sin(theta)
             safe_s = np.maximum(s, 1e-9)
             for weight, d in terms:
@@ -628,7 +629,10 @@ class DomeGel:
             return None
         e1, e2 = frame
         Q = geometry.tangential_force
-        tangential = np.array([Q @ e1, Q @ e2]) if np.any(Q) else None
+        q = float(np.linalg.norm(Q))
+        limit = self.friction * solution.force  # sliding: no more than mu P
+        Q = Q * (min(1.0, limit / q) if q > 0 else 0.0)
+        tangential = np.array([Q @ e1, Q @ e2]) if q > 0 else None
         points = np.stack([s * np.cos(phi), s * np.sin(phi)], axis=1)
         field = _grid_field(solution, points, self.layer, tangential)
         cos, sin = np.cos(phi), np.sin(phi)
