@@ -13,7 +13,11 @@ from pinch_drake.resources import ResourceError
 from pinch_drake.tactile.model import load_model
 from pinch_drake.tactile.pose import PoseRanges, normal_from_pose
 from pinch_drake.tactile.process import process_frame
-from pinch_drake.tactile.render import NO_CONTACT, TacTipRenderer
+from pinch_drake.tactile.render import KINEMATIC, NO_CONTACT, RenderConfig, TacTipRenderer
+
+# The estimator's logic is tested on the kinematic model's frames, which its stub threshold
+# (0.06) separates; the gel model's no-contact e_SSIM reaches 0.062 (docs/tactile_gel.md).
+FRAMES = RenderConfig(**KINEMATIC)
 from pinch_drake.tactile.systems import (Status, TactileEstimator, TactileSensor, hertz_depth)
 
 HAND = make_hand("sim_finger")
@@ -33,7 +37,7 @@ class StubModel:
     """Stands in for a PoseModel: a fixed network output, sensor 1's reference and ranges."""
 
     def __init__(self, output):
-        renderer = TacTipRenderer(1)
+        renderer = TacTipRenderer(1, FRAMES)
         self.reference = process_frame(renderer.reference(np.random.default_rng(0)))
         self.ssim_threshold, self.ranges, self.output = 0.06, PoseRanges(), np.asarray(output)
 
@@ -52,7 +56,7 @@ def updated(estimator, frame, times=1):
 
 
 def frame(pose, seed=1):
-    return TacTipRenderer(1).render(*pose, np.random.default_rng(seed))
+    return TacTipRenderer(1, FRAMES).render(*pose, np.random.default_rng(seed))
 
 
 @pytest.mark.parametrize("finger", [0, 1])
@@ -67,7 +71,7 @@ def test_sensor_renders_the_contact_pose_in_its_tip_frame(finger):
     forces[3 * finger:3 * finger + 3] = 4.0 * n_H
     distance[finger] = -2e-4
     sensor = TactileSensor(HAND, finger, period=0.05, gel_modulus=2.5e5, seed=0,
-                           render=RenderConfig())
+                           render=RenderConfig(), object_radius=None)
     context = sensor.CreateDefaultContext()
     for name, value in (("contact_frames", frames), ("contact_forces", forces),
                         ("signed_distance", distance), ("finger_state", STATE)):

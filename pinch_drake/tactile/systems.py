@@ -18,8 +18,10 @@ from pydrake.systems.primitives import Multiplexer
 from pinch_drake import contact_frames
 from pinch_drake.hand import Hand
 from pinch_drake.rig import Rig
+from pinch_drake.convex import Sphere
 from pinch_drake.station import Station
 from pinch_drake.tactile.contact import e_ssim
+from pinch_drake.tactile.geometry import ContactGeometry
 from pinch_drake.tactile.model import PoseModel, load_model
 from pinch_drake.tactile.pose import normal_from_pose, pose_from_normal
 from pinch_drake.tactile.process import check_frame, process_frame
@@ -53,12 +55,16 @@ class TactileSensor(LeafSystem):
     ``contact_truth``, and ``finger_state`` [q1; q2; v1; v2]. Output ``image``: the latest frame (uint8
     numpy array), re-rendered every ``period`` seconds and at initialisation. The contact pose is
     the truth's n_z in the sensor frame; the depth is hertz_depth of the normal force while the
-    tip touches (the dome's radius the hand's tip radius). Camera noise is seeded by (seed, sensor id, frame number): reruns are identical.
+    tip touches (the dome's radius the hand's tip radius). Camera noise is seeded by (seed,
+    sensor id, frame number): reruns are identical. A gel-model renderer (render.py) also gets
+    the tangential part of the contact force and, with ``object_radius`` (a sphere object; None:
+    a flat or large object), the object's curvature: see ``contact_geometry``.
     """
 
     def __init__(self, hand: Hand, finger: int, period: float, gel_modulus: float, seed: int,
-                 render: RenderConfig):
+                 render: RenderConfig, object_radius: float | None):
         super().__init__()
+        self._curvature = 0.0 if object_radius is None else 1.0 / object_radius
         self.finger, self.sensor_id = finger, finger + 1
         self._period, self._modulus, self._seed = period, gel_modulus, seed
         self._radius = hand.tip_radius
@@ -88,10 +94,24 @@ class TactileSensor(LeafSystem):
         touching = self._distance.Eval(context)[i] < 0.0 and force > 0.0
         return (hertz_depth(force, self._modulus, self._radius) if touching else NO_CONTACT), roll, pitch
 
+    def contact_geometry(self, context) -> ContactGeometry:
+        """contact_pose's depth and normal, with the force's tangential part as the load on the
+        gel (the tip pushes the object with f, the object the gel with -f) in the sensor frame
+        and the object's curvature."""
+        z, roll, pitch = self.contact_pose(context)
+        i = self.finger
+        R_HS = self._kinematics.R_HS(self._state.Eval(context))
+        on_gel = -(R_HS.T @ self._forces.Eval(context)[3 * i:3 * i + 3])
+        return ContactGeometry.from_pose(z, roll, pitch, curvature=self._curvature,
+                                         tangential_force=on_gel if z > 0 else np.zeros(3))
+
     def _update(self, context, state) -> None:
         frame_number = int(round(context.get_time() / self._period))
         rng = np.random.default_rng([self._seed, self.sensor_id, frame_number])
-        image = self.renderer.render(*self.contact_pose(context), rng)
+        if self.renderer.config.model == "gel":
+            image = self.renderer.render_contact(self.contact_geometry(context), rng)
+        else:
+            image = self.renderer.render(*self.contact_pose(context), rng)
         state.get_mutable_abstract_state(self._image).set_value(image)
 
 
@@ -187,6 +207,8 @@ def add_tactile_contact_frames(builder: DiagramBuilder, station: Station, rig: R
     ``tactile_estimator<i>``; returns the 12-vector [t_x1, t_y1, t_x2, t_y2] port, the contract
     of ``contact_truth.contact_frames``."""
     config, hand = rig.scenario.tactile, rig.hand
+    shape = rig.object_model.shape
+    object_radius = shape.R if isinstance(shape, Sphere) else None
     mux = builder.AddNamedSystem("tactile_contact_frames", Multiplexer([6, 6]))
     for finger in range(2):
         sensor_id = finger + 1
@@ -194,7 +216,8 @@ def add_tactile_contact_frames(builder: DiagramBuilder, station: Station, rig: R
         render = RenderConfig(**model.info["data"]["render"]) if "data" in model.info \
             else RenderConfig()
         sensor = builder.AddNamedSystem(f"tactile_sensor{sensor_id}", TactileSensor(
-            hand, finger, config.camera_period, config.gel_modulus, config.seed, render))
+            hand, finger, config.camera_period, config.gel_modulus, config.seed, render,
+            object_radius))
         estimator = builder.AddNamedSystem(f"tactile_estimator{sensor_id}", TactileEstimator(
             hand, finger, model, config.estimator_period, config.range_margin))
         for name in ("contact_frames", "contact_forces", "signed_distance"):
