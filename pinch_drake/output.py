@@ -67,9 +67,18 @@ def check_output_path(path: str | None, option: str, suffixes: tuple[str, ...] =
     folder = target.parent
     if not folder.is_dir():
         raise UserError(f"{option} {path}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK) or (target.exists()
-                                                    and not os.access(target, os.W_OK)):
-        raise UserError(f"{option} {path}: cannot write there (permission denied)")
+    check_writable_folder(folder, f"{option} {path}")
+
+
+def check_writable_folder(folder: Path, what: str) -> None:
+    """UserError naming ``what`` unless a file can be created in ``folder`` (tried: permission
+    bits do not tell for root, a read-only mount or a full disk)."""
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".pinch-drake-probe-")
+    except OSError as e:
+        raise UserError(f"{what}: cannot write in {folder} ({e.strerror})") from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 def plot_suffixes() -> tuple[str, ...]:

@@ -10,7 +10,9 @@ import sys
 import time
 from pathlib import Path
 
-from pinch_drake.output import EXIT_FAILED, UserError, write_atomically, write_json
+from pinch_drake.command_line import check_outputs
+from pinch_drake.output import (EXIT_FAILED, UserError, check_writable_folder, write_atomically,
+                                write_json)
 
 RESULTS_FILE, FIGURES_FILE = "RESULTS.md", "results.json"
 
@@ -62,8 +64,8 @@ def cmd_reproduce(args) -> int:
     from pinch_drake.output import cpu_name
 
     out = _output_folder(args.out)
-    if args.json and not Path(args.json).parent.is_dir():
-        raise UserError(f"--json: folder {Path(args.json).parent} does not exist")
+    check_outputs(args, plot=None)
+    check_writable_folder(out if out.is_dir() else out.parent, f"--out {args.out}")
     out.mkdir(exist_ok=True)
     reproduction = Reproduction(out, Plan.make(args.quick, args.tactile))
     started, load_start = time.perf_counter(), os.getloadavg()

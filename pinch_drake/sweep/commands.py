@@ -8,7 +8,10 @@ import os
 import sys
 from pathlib import Path
 
+from pinch_drake.command_line import check_outputs
 from pinch_drake.output import EXIT_FAILED, UserError, write_atomically, write_json
+
+MAX_RUNS = 100_000  # a spec beyond this is refused before it is expanded (--max-runs)
 
 
 def run_description(spec, base) -> str:
@@ -29,27 +32,44 @@ def run_description(spec, base) -> str:
 
 
 def cmd_sweep(args) -> int:
-    from pinch_drake.sweep.polytope import write_polytope
-    from pinch_drake.sweep.runner import RunStore, SweepError, run_sweep
-    from pinch_drake.sweep.spec import expand, load_spec
-    from pinch_drake.sweep.summary import summarise, text_report, write_outputs
+    from pinch_drake.sweep.runner import FolderLock
+    from pinch_drake.sweep.spec import expand, load_spec, run_count
 
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers: must be >= 1, got {args.workers}")
+    if args.max_runs < 1:
+        raise UserError(f"--max-runs: must be >= 1, got {args.max_runs}")
+    check_outputs(args, plot=None)
     spec_path = Path(args.spec)
     spec, base = load_spec(spec_path)
+    count = run_count(spec)
+    if count > args.max_runs:
+        raise UserError(f"{spec_path}: the spec makes {count} runs (grid points x "
+                        f"monte_carlo.samples), more than --max-runs {args.max_runs}; shrink "
+                        f"the spec or raise --max-runs")
     out = Path(args.out) if args.out else Path(f"sweep_{spec_path.stem}")
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    if not out.parent.resolve().is_dir():
+        raise UserError(f"--out {out}: folder {out.parent} does not exist")
+    out.mkdir(exist_ok=True)
+    workers = args.workers or os.cpu_count() or 1
+    where = f"the Dask cluster at {args.scheduler}" if args.scheduler else f"{workers} workers"
+    with FolderLock(out):  # before anything in the folder is written
+        tasks = expand(spec, base, (out / "objects").resolve(), where=str(spec_path))
+        return _run_locked(args, spec_path, spec, base, out, tasks, workers, where)
+
+
+def _run_locked(args, spec_path, spec, base, out: Path, tasks, workers: int, where: str) -> int:
+    from pinch_drake.sweep.polytope import write_polytope
+    from pinch_drake.sweep.runner import RunStore, SweepError, run_sweep
+    from pinch_drake.sweep.summary import summarise, text_report, write_outputs
+
     objects = (out / "objects").resolve()
-    tasks = expand(spec, base, objects, where=str(spec_path))
     for seed in sorted({t.params["polytope_seed"] for t in tasks if "polytope_seed" in t.params}):
         write_polytope(seed, objects, **dc.asdict(spec.polytope))  # for the user to look at
     write_atomically(str(out / "spec.yaml"), lambda tmp: Path(tmp).write_text(
         spec_path.read_text()))
-    workers = args.workers or os.cpu_count() or 1
-    where = f"the Dask cluster at {args.scheduler}" if args.scheduler else f"{workers} workers"
     try:
         done = run_sweep(tasks, out, workers, args.scheduler)
     except KeyboardInterrupt:
@@ -93,5 +113,7 @@ def add_commands(sub) -> None:
     p.add_argument("--out", metavar="DIR",
                    help="folder of the run records and summary (default: sweep_<spec name>); "
                         "rerunning into it resumes")
+    p.add_argument("--max-runs", type=int, default=MAX_RUNS, metavar="N",
+                   help=f"refuse a spec that makes more runs than this (default {MAX_RUNS})")
     p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
     p.set_defaults(run=cmd_sweep)

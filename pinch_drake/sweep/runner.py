@@ -96,24 +96,50 @@ class RunStore:
 
 
 class FolderLock:
-    """An exclusive lock on ``OUT/.lock`` for the life of the sweep."""
+    """An exclusive lock on ``OUT/.lock`` for the life of the sweep, taken before anything in the
+    folder is written. Re-entrant within a process: a ``with`` inside one on the same folder
+    (``run_sweep`` under ``cmd_sweep``'s) holds the same lock."""
+
+    _held: dict = {}  # resolved lock path -> [open file, depth]
 
     def __init__(self, out: Path):
-        self.path = Path(out) / ".lock"
+        self.path = (Path(out) / ".lock").resolve()
 
     def __enter__(self):
-        self._file = open(self.path, "w")
+        held = FolderLock._held.get(self.path)
+        if held is not None:
+            held[1] += 1
+            return self
+        file = open(self.path, "w")
         try:
-            fcntl.flock(self._file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(file, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            self._file.close()
+            file.close()
             raise UserError(f"--out {self.path.parent}: another sweep is writing to this "
                             f"folder") from None
+        FolderLock._held[self.path] = [file, 1]
         return self
 
     def __exit__(self, *exc):
-        fcntl.flock(self._file, fcntl.LOCK_UN)
-        self._file.close()
+        held = FolderLock._held[self.path]
+        held[1] -= 1
+        if held[1] == 0:
+            del FolderLock._held[self.path]
+            fcntl.flock(held[0], fcntl.LOCK_UN)
+            held[0].close()
+
+
+def _die_with_parent(parent: int) -> None:
+    """A pool worker's initializer: the kernel sends it SIGTERM when the coordinating process
+    dies (prctl PR_SET_PDEATHSIG), so a killed sweep leaves no worker blocked on its pipe."""
+    import ctypes
+    import signal
+
+    PR_SET_PDEATHSIG = 1
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    if os.getppid() != parent:  # the coordinator died before the call took effect
+        os._exit(1)
 
 
 def execute(tasks: list[RunTask], workers: int = 1,
@@ -128,7 +154,8 @@ def execute(tasks: list[RunTask], workers: int = 1,
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")  # inherited by the workers: one core each
     pool = ProcessPoolExecutor(max_workers=workers,
-                               mp_context=multiprocessing.get_context("spawn"))
+                               mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_die_with_parent, initargs=(os.getpid(),))
     try:
         futures = [pool.submit(run_one, task) for task in tasks]
         for future in as_completed(futures):

@@ -212,6 +212,12 @@ def polytope_seed(shape: str) -> int | None:
     return int(seed) if prefix == POLYTOPE and seed.isdigit() else None
 
 
+def run_count(spec: SweepSpec) -> int:
+    """How many runs ``expand`` makes: the grid's points times the Monte Carlo samples."""
+    return math.prod(len(getattr(spec.grid, f) or [None]) for f in FACTORS) * \
+        spec.monte_carlo.samples
+
+
 def expand(spec: SweepSpec, base: Scenario, objects_dir: Path,
            where: str = "sweep") -> list[RunTask]:
     """Every run of the spec, in order: grid points (factors crossed in FACTORS order) x samples.
