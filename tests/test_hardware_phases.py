@@ -9,7 +9,7 @@ import pytest
 from hardware_peer import LockstepPeer
 from pinch_drake.control.grasp_phase import Phase
 from pinch_drake.hardware.config import HardwareConfig
-from pinch_drake.control.modes import MODE_POSITION, MODE_TORQUE
+from pinch_drake.control.modes import MODE_HOLD, MODE_POSITION, MODE_TORQUE
 
 CONFIG = HardwareConfig(command_guard_time=0.02)
 PERIOD = 0.001
@@ -40,7 +40,8 @@ def test_closing_is_position_commands_from_where_the_hand_is(peer):
 def test_closing_switches_to_torque_once_both_tips_touch(peer):
     modes = np.array([m.mode for m in peer.commands])
     switch = int(np.argmax(modes == MODE_TORQUE))
-    assert switch > 0 and np.all(modes[:switch] == MODE_POSITION)
+    # The first command holds (the statuses it read had waited for the controller to start).
+    assert modes[0] == MODE_HOLD and switch > 1 and np.all(modes[1:switch] == MODE_POSITION)
     assert np.all(modes[switch:] == MODE_TORQUE)  # no lost contact, no re-closing
     distance = peer.hand_log("signed_distance")
     t_hand = np.arange(distance.shape[1]) * LOG_PERIOD

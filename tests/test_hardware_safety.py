@@ -1,6 +1,7 @@
 """The guards on both ends of the wire, one behaviour per test, through the lock-step mock peer
 (tests/hardware_peer.py: both diagrams in this process on memq://, every message relayed through
-Python)."""
+Python, each side on a clock the peer sets). Timing and counting: test_hardware_timing.py;
+e-stop: test_hardware_estop.py."""
 
 import dataclasses as dc
 import math
@@ -12,15 +13,15 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from hardware_peer import LockstepPeer, corrupt_command, corrupt_status
+from pinch_drake.control.modes import MODE_HOLD, MODE_NONE, MODE_POSITION, MODE_TORQUE
 from pinch_drake.hand import make_finger_plant, make_hand
+from pinch_drake.hardware.bus import Inbox, ManualClock
 from pinch_drake.hardware.commands import fake_hand_log, wait_for_status
 from pinch_drake.hardware.config import HardwareConfig
 from pinch_drake.hardware.controller import build_hardware_controller, start_from_status
 from pinch_drake.hardware.lcmtypes import hand_command_t
-from pinch_drake.control.modes import MODE_HOLD, MODE_NONE, MODE_POSITION, MODE_TORQUE
 from pinch_drake.hardware.protocol import Reason
-from pinch_drake.hardware.safety import NEVER, CommandGuard, HandDriver, joint_limits
-from pinch_drake.hardware.translators import estop_message
+from pinch_drake.hardware.safety import CommandGuard, HandDriver, joint_limits
 from pinch_drake.hardware.station import joint_names
 from pinch_drake.rig import resolve
 from pinch_drake.scenario import load_scenario
@@ -94,7 +95,7 @@ def test_dropped_statuses_never_make_an_unsafe_command(peer):
 
 
 def test_reordered_statuses_are_dropped_not_used(peer):
-    late, count = [], [0]
+    late, count, delivered_late = [], [0], [0]
 
     def deliver_every_other_one_late(ch, d):
         """Statuses 1, 2, 3, 4, 5 ... arrive as 2, 1, 4, 3, ...: each odd one a tick late."""
@@ -104,35 +105,41 @@ def test_reordered_statuses_are_dropped_not_used(peer):
         if count[0] % 2 == 0:
             return [(ch, d)]
         out, late[:] = late[:], [(ch, d)]
+        delivered_late[0] += len(out)
         return out
 
     peer.to_controller = deliver_every_other_one_late
     peer.run(0.3)
-    counts = peer.controller_log("status_counts")[:, -1]
-    assert counts[2] > 50  # out of order, dropped
+    counts = peer.status_counts()
+    assert delivered_late[0] > 100
+    assert counts["out_of_order"] == delivered_late[0]  # each one behind a newer one, once
+    assert counts["accepted"] + counts["out_of_order"] == count[0] - 1  # one still held back
     seqs = [m.status_seq for m in peer.commands]
     assert np.all(np.diff(seqs) >= 0)
     assert_commands_safe(peer.commands)
 
 
-def test_a_20ms_freeze_holds_within_5_periods_and_recovers(peer):
+def test_a_20ms_freeze_of_the_hand_holds_and_recovers_from_the_held_torque(peer):
     peer.run(0.1)
     assert reasons(peer)[-1] == Reason.OK
     last_status_tick = peer.delivered_status_ticks[-1]
+    sent_before = len(peer.commands)
     peer.hand_alive = False
     peer.run(0.02)
     peer.hand_alive = True
     peer.run(0.05)
     r = reasons(peer)
     hold_ticks = np.flatnonzero(r == Reason.STALE_STATUS)
+    hold_ticks = hold_ticks[hold_ticks > last_status_tick]
     assert hold_ticks.size > 0
-    # the reason is logged at each tick: hold in the first tick the status is older than 5 ms
-    assert hold_ticks[0] - last_status_tick == STALE_TICKS + 1
+    # The last status was read at that tick, so it arrived after the tick before: it may be
+    # older than 5 ms from 5 ticks on, and the controller holds then.
+    assert hold_ticks[0] - last_status_tick == STALE_TICKS
     assert r[-1] == Reason.OK
     hold = [m for m in peer.commands if m.mode == MODE_HOLD]
     assert hold and all(not any(m.torque) for m in hold)
     # torque mode resumes from the torque the hand held, not from zero (no loosened grasp)
-    k = next(i for i, m in enumerate(peer.commands) if m.mode == MODE_HOLD)
+    k = next(i for i, m in enumerate(peer.commands) if m.mode == MODE_HOLD and i >= sent_before)
     before = np.asarray(peer.commands[k - 1].torque)
     after = next(np.asarray(m.torque) for m in peer.commands[k:] if m.mode == MODE_TORQUE)
     step = CONFIG.torque_rate_limit * 0.001
@@ -168,8 +175,7 @@ def test_a_bad_status_is_rejected(peer, fields, name):
 
     peer.to_controller = inject
     peer.run(0.05)
-    counts = peer.controller_log("status_counts")[:, -1]
-    assert counts[1] == 3
+    assert peer.status_counts()["rejected"] == 3
     assert np.all(np.isfinite(peer.controller_log("finger_state")))
     assert_commands_safe(peer.commands)
 
@@ -182,12 +188,14 @@ def test_a_bad_status_is_rejected(peer, fields, name):
 ])
 def test_a_bad_command_is_rejected_by_the_hand(peer, fields):
     peer.run(0.1)
-    before = peer.hand_log("driver_counts")[:, -1].copy()
+    before = peer.command_counts()
     peer.to_hand = lambda ch, d: [(ch, corrupt_command(d, **fields))]
     peer.run(0.02)
-    counts = peer.hand_log("driver_counts")[:, -1]
-    assert counts[1] - before[1] >= 17  # invalid (the last ones are still on their way)
-    assert counts[0] - before[0] <= 2  # only the two already on their way when corruption began
+    peer.to_hand = lambda ch, d: []
+    peer.run(0.002)  # the hand reads what was on its way
+    counts = peer.command_counts()
+    assert counts["invalid"] - before["invalid"] == 20  # each one, once
+    assert counts["accepted"] - before["accepted"] == 2  # those on their way before
     torque = peer.hand_log("joint_torques")
     assert np.all(np.isfinite(torque)) and np.all(np.abs(torque) <= LIMITS.torque[:, None] + 1e-12)
 
@@ -205,37 +213,21 @@ def test_stale_commands_make_the_hand_hold_position(peer):
     assert np.max(np.abs(v)) < 0.05
 
 
-def test_estop_latches_both_sides_until_released(peer):
-    peer.run(0.1)
-    stop = estop_message(True, "test", "button").encode()
-    for lcm in (peer.hand_lcm, peer.controller_lcm):
-        lcm.Publish(CONFIG.estop_channel, stop)
-    peer.run(0.05)
-    assert reasons(peer)[-1] == Reason.ESTOP and peer.commands[-1].mode == MODE_HOLD
-    assert peer.hand_log("driver")[2, -1] == Reason.ESTOP
-    release = estop_message(False, "test", "released").encode()
-    for lcm in (peer.hand_lcm, peer.controller_lcm):
-        lcm.Publish(CONFIG.estop_channel, release)
-    peer.run(0.05)
-    assert reasons(peer)[-1] == Reason.OK and peer.hand_log("driver")[2, -1] == Reason.OK
-
-
-def guard_output(desired, previous=None, mode=MODE_TORQUE, position=None, age=0.0):
-    builder = DiagramBuilder()
-    guard = builder.AddSystem(CommandGuard(LIMITS, 0.001, CONFIG.stale_status,
-                                           CONFIG.torque_rate_limit))
-    diagram = builder.Build()
+def guard_output(desired, previous=None, mode=MODE_TORQUE, position=None, age=0.0, seq=7,
+                 overrun=0.0, poses=(1.0, 1.0), require_contact_frames=True):
+    guard = CommandGuard(LIMITS, 0.001, CONFIG.stale_status, CONFIG.torque_rate_limit,
+                         require_contact_frames)
     context = guard.CreateDefaultContext()
     if previous is not None:
         context.SetDiscreteState(np.concatenate(([0.0], previous)))
-    guard.GetInputPort("torque_desired").FixValue(context, desired)
-    guard.GetInputPort("mode_desired").FixValue(context, [mode])
+    for port, value in (("torque_desired", desired), ("mode_desired", [mode]),
+                        ("state_measured", np.zeros(16)), ("status_age", [age]),
+                        ("status_seq", [seq]), ("overrun", [overrun]), ("estop", [0.0]),
+                        ("pose_1", [poses[0], 1, 0, 0, 0, 0]),
+                        ("pose_2", [poses[1], 1, 0, 0, 0, 0])):
+        guard.GetInputPort(port).FixValue(context, value)
     if position is not None:
         guard.GetInputPort("position_desired").FixValue(context, position)
-    guard.GetInputPort("state_measured").FixValue(context, np.zeros(16))
-    guard.GetInputPort("status_age").FixValue(context, [age])
-    guard.GetInputPort("estop").FixValue(context, [0.0])
-    del diagram
     command = guard.GetOutputPort("command").Eval(context)
     return command[0], command[1:9], command[9:], guard.GetOutputPort("reason").Eval(context)[0]
 
@@ -250,13 +242,22 @@ def test_guard_rate_limits_then_clamps_torque():
     np.testing.assert_allclose(u, -LIMITS.torque)
 
 
-def test_guard_holds_on_nonfinite_torque_stale_status_and_no_status():
-    mode, _, u, reason = guard_output(np.full(8, math.nan))
-    assert (mode, reason) == (MODE_HOLD, Reason.NONFINITE_TORQUE) and not u.any()
-    mode, _, _, reason = guard_output(np.zeros(8), age=CONFIG.stale_status + 1e-4)
-    assert (mode, reason) == (MODE_HOLD, Reason.STALE_STATUS)
-    mode, _, _, reason = guard_output(np.zeros(8), age=NEVER)
-    assert (mode, reason) == (MODE_NONE, Reason.NO_STATUS)
+@pytest.mark.parametrize("inputs, mode, reason", [
+    ({"desired": np.full(8, math.nan)}, MODE_HOLD, Reason.NONFINITE_TORQUE),
+    ({"age": CONFIG.stale_status + 1e-4}, MODE_HOLD, Reason.STALE_STATUS),
+    ({"age": math.inf}, MODE_HOLD, Reason.STALE_STATUS),  # arrival unknown
+    ({"overrun": 1.0}, MODE_HOLD, Reason.OVERRUN),
+    ({"poses": (1.0, 0.0)}, MODE_HOLD, Reason.NO_CONTACT_FRAMES),
+    ({"poses": (0.0, 1.0), "require_contact_frames": False}, MODE_TORQUE, Reason.OK),
+    ({"poses": (0.0, 0.0), "mode": MODE_POSITION}, MODE_POSITION, Reason.OK),
+    ({"seq": -1, "age": math.inf}, MODE_NONE, Reason.NO_STATUS),
+])
+def test_guard_decides_mode_and_reason(inputs, mode, reason):
+    inputs = {"desired": np.zeros(8), **inputs}
+    got_mode, _, u, got_reason = guard_output(**inputs)
+    assert (got_mode, got_reason) == (mode, reason)
+    if mode != MODE_TORQUE:
+        assert not u.any()
 
 
 def test_guard_clamps_position_targets_to_the_joint_limits():
@@ -266,17 +267,22 @@ def test_guard_clamps_position_targets_to_the_joint_limits():
 
 
 def test_hand_clamps_position_targets_to_the_joint_limits():
-    config = dc.replace(CONFIG, hold_kp=0.1, hold_kd=0.0, torque_rate_limit=1e6)
-    driver = HandDriver(LIMITS, 0.001, config)
+    config = dc.replace(CONFIG, hold_kp=0.1, hold_kd=0.0, torque_rate_limit=1e6,
+                        command_guard_time=0.0)
+    lcm, clock = DrakeLcm("memq://"), ManualClock()
+    driver = HandDriver(LIMITS, 0.001, config, Inbox(lcm, CONFIG.command_channel), clock)
     context = driver.CreateDefaultContext()
-    header = [1.0, 1.0, 1.0, 0.0, MODE_POSITION]
-    for port, value in (("command_header", header), ("command_position", np.full(8, -10.0)),
-                        ("command_torque", np.zeros(8)), ("state_measured", np.zeros(16)),
-                        ("estop", [0.0])):
+    for port, value in (("state_measured", np.zeros(16)), ("estop", [0.0])):
         driver.GetInputPort(port).FixValue(context, value)
-    context.SetTime(0.1)
+    command = hand_command_t()
+    command.utime, command.seq, command.status_seq, command.mode = 1, 1, 0, MODE_POSITION
+    command.num_joints, command.position, command.torque = 8, [-10.0] * 8, [0.0] * 8
     simulator = Simulator(driver, context)
-    simulator.AdvanceTo(0.1015)
+    simulator.AdvanceTo(0.0015)  # first decision: the driver starts
+    lcm.Publish(CONFIG.command_channel, command.encode())
+    lcm.HandleSubscriptions(0)
+    clock.t = 0.002
+    simulator.AdvanceTo(0.0025)  # reads it, then the next decision applies it
     np.testing.assert_allclose(driver.GetOutputPort("torque").Eval(context),
                                config.hold_kp * LIMITS.lower)
     assert driver.GetOutputPort("driver").Eval(context)[0] == MODE_POSITION
@@ -292,25 +298,33 @@ def test_torque_limits_are_derived_from_the_fingertip_force():
 
 def test_the_controller_starts_from_the_hands_first_status(peer):
     """`pinch-drake hardware` starts the diagram from the status it waited for: from the first
-    tick the controller measures it, even before its own subscriber has a message, so its
-    rolling angles (which integrate joint displacements) do not jump when one arrives."""
+    tick the controller measures it, even before its own monitor has read one, so its rolling
+    angles (which integrate joint displacements) do not jump when one arrives; that status is
+    not counted, and not fresh."""
     peer.run(0.002)
     first = peer.first_status
     assert np.linalg.norm(first.position) > 0.5
     lcm = DrakeLcm("memq://")
-    loop = build_hardware_controller(resolve(peer.scenario), lcm, CONFIG)
+    clock = ManualClock()
+    loop = build_hardware_controller(resolve(peer.scenario), lcm, CONFIG, clock=clock)
     diagram = loop.diagram
     simulator = Simulator(diagram)
     start_from_status(loop, simulator.get_mutable_context(), first)
-    simulator.AdvanceTo(0.003)
-    lcm.Publish(CONFIG.status_channel, first.encode())  # the same status, arriving late
-    simulator.AdvanceTo(0.006)
+    for k in range(7):
+        clock.t = k * 0.001
+        simulator.AdvanceTo(clock.t)
+        if k == 3:
+            lcm.Publish(CONFIG.status_channel, first.encode())  # the same status, arriving late
     log = {name: diagram.GetSubsystemByName(f"log.{name}").FindLog(simulator.get_context()).data()
-           for name in ("finger_state", "rolling_angles")}
+           for name in ("finger_state", "rolling_angles", "status_counts", "reason")}
     np.testing.assert_array_equal(log["finger_state"],
                                   np.concatenate([first.position, first.velocity])[:, None]
                                   * np.ones(log["finger_state"].shape[1]))
     np.testing.assert_array_equal(log["rolling_angles"], 0.0)
+    assert log["status_counts"][0, -1] == 1  # the one that arrived, not the seeded one
+    # Before it: no status read (MODE_NONE); after it: fresh, but no tactile poses yet.
+    assert log["reason"][0, 0] == Reason.NO_STATUS
+    assert log["reason"][0, -1] == Reason.NO_CONTACT_FRAMES
 
 
 def test_fake_hands_rolling_angles_are_the_controllers(peer):
@@ -319,7 +333,8 @@ def test_fake_hands_rolling_angles_are_the_controllers(peer):
     inside the hand's guard time, before the hand obeyed it; a hand that never got a command
     reports zeros."""
     peer.run(1.0)
-    assert peer.controller_log("reason")[0][0] == Reason.OK
+    first_ok = np.argmax(peer.controller_log("reason")[0] == Reason.OK) * 0.001
+    assert first_ok < CONFIG.command_guard_time
     assert peer.hand_log("driver_counts")[2, -1] > 0  # commands sent within the guard time
     hand = fake_hand_log(peer.hand_loop, peer.hand_sim.get_context(), 1.0)
     controller = peer.controller_log("rolling_angles")

@@ -1,7 +1,9 @@
-"""Subcommands `hardware`, `fake-hand` and `tactile-node` (hardware/README.md)."""
+"""Subcommands `hardware`, `fake-hand`, `tactile-node`, `estop` and `hand-check`
+(hardware/README.md)."""
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import sys
@@ -9,10 +11,11 @@ import time
 
 import numpy as np
 
-from pinch_drake.command_line import add_scenario_argument, load_scenario_argument
+from pinch_drake.command_line import (add_scenario_argument, check_outputs,
+                                      load_scenario_argument)
 from pinch_drake.output import EXIT_FAILED, UserError, write_json
 
-FIRST_STATUS_TIMEOUT = 10.0  # s the controller waits for the hand
+FIRST_STATUS_TIMEOUT = 10.0  # wall s the controller waits for the hand, at any real-time rate
 
 
 def add_commands(sub) -> None:
@@ -45,27 +48,48 @@ def add_commands(sub) -> None:
     node.add_argument("--hardware-config", metavar="FILE")
     node.add_argument("--frames", type=int, help="stop after this many frames")
     node.set_defaults(run=cmd_tactile_node)
+    estop = sub.add_parser("estop", help="publish an e-stop (or its release) on the hand's bus")
+    estop.add_argument("--release", action="store_true",
+                       help="release every e-stop issued before now instead")
+    estop.add_argument("--reason", default="", help="why (carried in the message)")
+    estop.add_argument("--lcm-url", help="LCM URL (default: the hardware config's lcm_url)")
+    estop.add_argument("--hardware-config", metavar="FILE")
+    estop.set_defaults(run=cmd_estop)
+    from pinch_drake.hardware.hand_check import add_command
+
+    add_command(sub)
+
+
+def open_bus(args, config):
+    """The bus of ``--lcm-url`` or the config's ``lcm_url`` (bus.open_lcm: one line naming the
+    option or the config field when LCM cannot use it)."""
+    from pinch_drake.hardware.bus import open_lcm
+
+    if args.lcm_url:
+        return open_lcm(args.lcm_url, "--lcm-url")
+    where = f"{args.hardware_config}: lcm_url" if args.hardware_config else "lcm_url (default)"
+    return open_lcm(config.lcm_url, where)
+
+
+def check_rate(rate: float) -> None:
+    if not (math.isfinite(rate) and 0 < rate <= 1):
+        raise UserError(f"--real-time-rate: must be in (0, 1], got {rate}")
 
 
 def _setup(args):
-    from pydrake.lcm import DrakeLcm
-
+    from pinch_drake.hardware.bus import MonotonicClock
     from pinch_drake.hardware.config import load_hardware_config
     from pinch_drake.hardware.realtime import use_real_time_scheduling
 
     scenario = load_scenario_argument(args)
     config = load_hardware_config(args.hardware_config)
+    check_outputs(args, plot=None)
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"--duration: must be a finite duration > 0 s, got {args.duration}")
-    if not 0 < args.real_time_rate <= 1:
-        raise UserError(f"--real-time-rate: must be in (0, 1], got {args.real_time_rate}")
-    url = args.lcm_url or config.lcm_url
-    try:
-        lcm = DrakeLcm(url)
-    except RuntimeError as e:
-        raise UserError(f"--lcm-url {url}: {str(e).strip().splitlines()[0]}") from None
+    check_rate(args.real_time_rate)
+    lcm = open_bus(args, config)
     use_real_time_scheduling(args.fifo_priority, args.cpu)
-    return scenario, config, lcm
+    return scenario, config, lcm, MonotonicClock(args.real_time_rate)
 
 
 def _stop_on_signals() -> list:
@@ -89,26 +113,48 @@ def reason_events(t: np.ndarray, reasons: np.ndarray) -> list[dict]:
     return [{"t_s": float(t[k]), "reason": Reason(int(reasons[k])).label} for k in changes]
 
 
-def wait_for_status(lcm, channel: str, names, timeout: float):
+def wait_for_status(lcm, channel: str, names, timeout: float, problems: list | None = None,
+                    poll=lambda: None):
     """Handles LCM until a valid hand_status_t arrives on ``channel``: returns it, or None after
-    ``timeout`` s."""
+    ``timeout`` wall seconds; appends why each invalid one was to ``problems``. Calls ``poll``
+    meanwhile (the diagram's inboxes: their sockets must not overflow while it waits)."""
     from pinch_drake.hardware.lcmtypes import hand_status_t
-    from pinch_drake.hardware.translators import status_problem
+    from pinch_drake.hardware.translators import decoded, status_problem
 
-    seen = []
+    seen, problems = [], [] if problems is None else problems
 
     def handle(data):
         if seen:  # still subscribed in the loop (pydrake cannot unsubscribe): no decoding there
             return
-        msg = hand_status_t.decode(data)
-        if status_problem(msg, names) is None:
+        msg = decoded(hand_status_t, data)
+        problem = "not a hand_status_t" if msg is None else status_problem(msg, names)
+        if problem is None:
             seen.append(msg)
+        else:
+            problems.append(problem)
 
     lcm.Subscribe(channel, handle)
     deadline = time.monotonic() + timeout
     while not seen and time.monotonic() < deadline:
-        lcm.HandleSubscriptions(10)
+        lcm.HandleSubscriptions(1)
+        poll()
     return seen[0] if seen else None
+
+
+def inboxes(diagram) -> list:
+    """The bus.Inbox of every guard in ``diagram`` (safety.py's systems keep theirs as
+    ``inbox``)."""
+    found = []
+
+    def visit(system):
+        if hasattr(system, "GetSystems"):
+            for sub in system.GetSystems():
+                visit(sub)
+        elif getattr(system, "inbox", None) is not None:
+            found.append(system.inbox)
+
+    visit(diagram)
+    return found
 
 
 def cmd_hardware(args) -> int:
@@ -119,32 +165,42 @@ def cmd_hardware(args) -> int:
     from pinch_drake.hardware.station import joint_names
     from pinch_drake.rig import resolve
 
-    scenario, config, lcm = _setup(args)
+    scenario, config, lcm, clock = _setup(args)
     rig = resolve(scenario)
-    loop = build_hardware_controller(rig, lcm, config)
+    loop = build_hardware_controller(rig, lcm, config, clock=clock)
     diagram = loop.diagram
     simulator = Simulator(diagram)
     stop = _stop_on_signals()
     names = joint_names(rig.hand.kinematics.plant, rig.hand.kinematics.instances)
-    first = wait_for_status(lcm, config.status_channel, names, FIRST_STATUS_TIMEOUT)
+    # Initialised before the wait (its first command, MODE_NONE, goes out now, and the
+    # controller's kernels are compiled now), so that nothing keeps the bus unread between the
+    # hand's first status and the loop: the statuses that arrive meanwhile are each read and
+    # counted, and the first decision of the loop holds on them (they waited).
+    gc.collect()
+    simulator.Initialize()
+    problems = []
+    print(f"waiting for the hand on {config.status_channel} ({lcm.get_lcm_url()})", flush=True)
+    readers = inboxes(diagram)
+    first = wait_for_status(lcm, config.status_channel, names, FIRST_STATUS_TIMEOUT, problems,
+                            poll=lambda: [inbox.poll() for inbox in readers])
     if first is None:
+        why = (f"{len(problems)} arrived, none valid (first: {problems[0]}; expected joints "
+               f"{', '.join(names)})" if problems else "none arrived")
         print(f"pinch-drake: no valid hand status on {config.status_channel} "
-              f"({lcm.get_lcm_url()}) within {FIRST_STATUS_TIMEOUT:g} s; nothing was commanded",
-              file=sys.stderr)
+              f"({lcm.get_lcm_url()}) within {FIRST_STATUS_TIMEOUT:g} s: {why}; nothing was "
+              f"commanded", file=sys.stderr)
         return EXIT_FAILED
     start_from_status(loop, simulator.get_mutable_context(), first)
     timing = run_real_time(simulator, scenario.controller.control_period, args.duration,
-                           args.real_time_rate, should_stop=lambda: bool(stop))
+                           args.real_time_rate, should_stop=lambda: bool(stop), initialize=False)
     context = simulator.get_context()
     t, reasons = _log(diagram, context, "reason")
-    _, counts = _log(diagram, context, "status_counts")
     _, torques = _log(diagram, context, "joint_torques")
     _, rolling = _log(diagram, context, "rolling_angles")
     report = {"scenario": scenario.name, "lcm_url": lcm.get_lcm_url(),
               "real_time_rate": args.real_time_rate, **timing.summary(),
               "safety_events": reason_events(t, reasons[0]),
-              "status_counts": dict(zip(("accepted", "rejected", "out_of_order"),
-                                        counts[:, -1].astype(int).tolist())),
+              **final_counts(diagram, context),
               "ticks_in_safe_mode": int(np.sum(reasons[0] != 0)),
               "controller_torque_max_Nm": float(np.max(np.abs(torques))),
               "final_rolling_angles_deg": np.degrees(rolling[:, -1]).tolist()}
@@ -152,6 +208,25 @@ def cmd_hardware(args) -> int:
     if args.json:
         write_json(args.json, report)
     return 0
+
+
+def final_counts(diagram, context) -> dict:
+    """The controller's message counts at the end (each message counted once, as it was read):
+    ``status_counts`` (StatusMonitor.COUNTS), ``pose_counts`` per sensor and ``estop_counts``."""
+    from pinch_drake.hardware.safety import StatusMonitor
+
+    station = diagram.GetSubsystemByName("station")
+
+    def values(system, port):
+        s = station.GetSubsystemByName(system)
+        return s.GetOutputPort(port).Eval(s.GetMyContextFromRoot(context)).astype(int).tolist()
+
+    return {"status_counts": dict(zip(StatusMonitor.COUNTS, values("status_monitor", "counts"))),
+            "pose_counts": {str(i): dict(zip(("accepted", "rejected"),
+                                             values(f"tactile_{i}_pose_monitor", "counts")))
+                            for i in (1, 2)},
+            "estop_counts": dict(zip(("events", "repeats_or_older", "rejected"),
+                                     values("estop_latch", "counts")))}
 
 
 def hardware_summary(r: dict) -> str:
@@ -164,7 +239,8 @@ def hardware_summary(r: dict) -> str:
         f"  missed deadlines       {r['missed_deadlines']} (longest period "
         f"{r['max_period_ms']:.2f} ms)",
         f"  statuses               {c['accepted']} accepted, {c['rejected']} rejected, "
-        f"{c['out_of_order']} out of order",
+        f"{c['duplicate']} duplicate, {c['out_of_order']} out of order, {c['lost']} lost",
+        f"  overruns               {c['overruns']} (decisions over stale_status apart: held)",
         f"  safety                 {events}",
     ])
 
@@ -173,16 +249,18 @@ def cmd_fake_hand(args) -> int:
     from pinch_drake.analysis.metrics import compute_metrics
     from pinch_drake.analysis.summary import simulation_summary
     from pinch_drake.hardware.fake_hand import build_fake_hand, fake_hand_scenario, reserve_logs
-    from pinch_drake.hardware.realtime import run_real_time
+    from pinch_drake.hardware.realtime import run_real_time, warm_up
+    from pinch_drake.hardware.safety import HandDriver
     from pinch_drake.rig import resolve
     from pinch_drake.scenario import perturbed
     from pinch_drake.simulation import make_simulator
 
-    scenario, config, lcm = _setup(args)
+    scenario, config, lcm, clock = _setup(args)
     scenario = fake_hand_scenario(perturbed(scenario), config)
-    loop = build_fake_hand(resolve(scenario), lcm, config)
+    loop = build_fake_hand(resolve(scenario), lcm, config, clock=clock)
     simulator = make_simulator(loop)
     reserve_logs(loop, simulator.get_mutable_context(), args.duration)
+    warm_up(loop.diagram, simulator.get_context())
     stop = _stop_on_signals()
     start = time.perf_counter()
     timing = run_real_time(simulator, scenario.controller.control_period, args.duration,
@@ -190,11 +268,10 @@ def cmd_fake_hand(args) -> int:
     log = fake_hand_log(loop, simulator.get_context(), time.perf_counter() - start)
     metrics = compute_metrics(log)
     t = log.t
-    counts = log.signals["driver_counts"][:, -1].astype(int).tolist()
+    counts = log.signals["driver_counts"][:, -1].astype(int).tolist()  # (the last log sample)
     report = {**metrics, "loop": timing.summary(),
               "safety_events": reason_events(t, log.signals["driver"][2]),
-              "command_counts": dict(zip(("accepted", "invalid", "guard_time", "out_of_order"),
-                                         counts)),
+              "command_counts": dict(zip(HandDriver.COUNTS, counts)),
               "final_rolling_angles_deg": np.degrees(log.signals["rolling_angles"][:, -1]).tolist(),
               "plant_time_step_s": scenario.plant.time_step,
               "real_time_rate": args.real_time_rate}
@@ -225,3 +302,18 @@ def cmd_tactile_node(args) -> int:
     from pinch_drake.hardware.tactile_node import run_tactile_node
 
     return run_tactile_node(args)
+
+
+def cmd_estop(args) -> int:
+    from pinch_drake.hardware.config import load_hardware_config
+    from pinch_drake.hardware.translators import estop_message
+
+    config = load_hardware_config(args.hardware_config)
+    lcm = open_bus(args, config)
+    msg = estop_message(not args.release, "pinch-drake estop", args.reason)
+    lcm.Publish(config.estop_channel, msg.encode())
+    what = "release" if args.release else "e-stop"
+    print(f"{what} published on {config.estop_channel} ({lcm.get_lcm_url()}), utime {msg.utime}; "
+          f"the controller and the hand latch it and repeat a stop every "
+          f"{config.estop_repeat_period:g} s")
+    return 0

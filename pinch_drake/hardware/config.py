@@ -1,10 +1,9 @@
 """Typed configuration of the LCM deploy path: bus, channels and safety limits (hardware/README.md).
 
 Loaded from YAML with Drake's ``yaml_load_typed`` (``--hardware-config FILE``), so a misspelt key is
-an error naming the key. SI units: seconds, newtons, newton metres.
+an error naming the key. SI units: seconds, newtons, newton metres. (No ``from __future__ import
+annotations`` here: yaml_load_typed reads the field types, which it would get as strings.)
 """
-
-from __future__ import annotations
 
 import dataclasses as dc
 import math
@@ -15,6 +14,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pinch_drake.output import UserError
 
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+CONTACT_FRAMES_FALLBACKS = ("hold", "antipodal")
 
 
 @dc.dataclass
@@ -28,8 +28,13 @@ class HardwareConfig:
     fingertip force the per-joint torque limits are derived from (hand.torque_limits), unless
     ``torque_limits`` [N m, per joint of one finger] gives them; ``torque_rate_limit`` [N m/s];
     ``hold_kp`` [N m/rad], ``hold_kd`` [N m s/rad]: the hand's joint PD for HOLD and POSITION;
-    ``fake_hand_time_step`` [s]: the fake hand's plant step and ``tactile_pose_period`` [s] the
-    period of its tactile poses (see hardware/README.md, "Real time").
+    ``stale_pose`` [s]: the controller grasps (MODE_TORQUE) only while both sensors' newest
+    valid poses are younger; ``contact_frames_fallback``: ``hold`` (the default: without them it
+    holds) or ``antipodal`` (it grasps on the antipodal guess of the normals instead; the risk is
+    in hardware/README.md, "Contact frames"); ``estop_repeat_period`` [s]: how often a latched
+    e-stop is re-published by each side; ``fake_hand_time_step`` [s]: the fake hand's plant step
+    and ``tactile_pose_period`` [s] the period of its tactile poses (see hardware/README.md, "Real
+    time"). Every duration is in hand seconds (wall seconds x --real-time-rate).
     """
 
     lcm_url: str = DEFAULT_LCM_URL
@@ -46,6 +51,9 @@ class HardwareConfig:
     torque_rate_limit: float = 50.0
     hold_kp: float = 2.0
     hold_kd: float = 0.05
+    stale_pose: float = 0.1
+    contact_frames_fallback: str = "hold"
+    estop_repeat_period: float = 0.02
     fake_hand_time_step: float = 0.001
     tactile_pose_period: float = 0.01
 
@@ -59,7 +67,8 @@ def load_hardware_config(path: str | None) -> HardwareConfig:
     except RuntimeError as e:
         raise UserError(f"{path}: {str(e).strip().splitlines()[0]}") from None
     for name in ("stale_status", "stale_command", "tip_force_limit", "torque_rate_limit",
-                 "fake_hand_time_step", "tactile_pose_period"):
+                 "stale_pose", "estop_repeat_period", "fake_hand_time_step",
+                 "tactile_pose_period"):
         value = getattr(config, name)
         if not (math.isfinite(value) and value > 0):
             raise UserError(f"{path}: {name}: must be > 0, got {value}")
@@ -67,6 +76,10 @@ def load_hardware_config(path: str | None) -> HardwareConfig:
         value = getattr(config, name)
         if not (math.isfinite(value) and value >= 0):
             raise UserError(f"{path}: {name}: must be >= 0, got {value}")
+    if config.contact_frames_fallback not in CONTACT_FRAMES_FALLBACKS:
+        raise UserError(f"{path}: contact_frames_fallback: must be one of "
+                        f"{', '.join(CONTACT_FRAMES_FALLBACKS)}, got "
+                        f"'{config.contact_frames_fallback}'")
     if not all(math.isfinite(x) and x > 0 for x in config.torque_limits):
         raise UserError(f"{path}: torque_limits: must all be > 0 N m, got {config.torque_limits}")
     return config

@@ -16,13 +16,15 @@ from pinch_drake.hardware.tactile_frames import TactileContactFrames
 from pinch_drake.rig import Rig
 
 
-def build_hardware_controller(rig: Rig, lcm: DrakeLcm, config: HardwareConfig) -> ClosedLoop:
-    """make_station(rig, "hardware") + TactileContactFrames + the controller side, logged at the
-    control period as ``log.<name>``: the station's signals (Station.logged: safety reason,
-    status age and counts, finger state) and the controller side's (torques, rolling angles,
-    and with phases ``phase``)."""
+def build_hardware_controller(rig: Rig, lcm: DrakeLcm, config: HardwareConfig,
+                              clock=None) -> ClosedLoop:
+    """make_station(rig, "hardware") (judging freshness on ``clock``, see make_hardware_station)
+    + TactileContactFrames + the controller side, logged at the control period as
+    ``log.<name>``: the station's signals (Station.logged: safety reason, status age and counts,
+    finger state) and the controller side's (torques, rolling angles, and with phases
+    ``phase``)."""
     builder = DiagramBuilder()
-    station = make_station(rig, "hardware", lcm=lcm, config=config)
+    station = make_station(rig, "hardware", lcm=lcm, config=config, clock=clock)
     builder.AddSystem(station.diagram)
     frames = builder.AddNamedSystem("tactile_frames", TactileContactFrames(rig.hand))
     builder.Connect(station.port("fingers.state_measured"), frames.GetInputPort("finger_state"))
@@ -39,12 +41,12 @@ def build_hardware_controller(rig: Rig, lcm: DrakeLcm, config: HardwareConfig) -
 
 
 def start_from_status(loop: ClosedLoop, context, status: hand_status_t) -> None:
-    """Before the first tick: the station's StatusMonitor starts from the hand's first status
-    (validated by the caller), and a grasp's closing from its joint positions (the scenario's
-    ``initial.q`` is where simulation puts the fingers; the hand may be elsewhere, and a position
-    command that starts elsewhere jumps)."""
+    """Before the first tick: the station's StatusMonitor measures the hand's first status
+    (validated by the caller) until it reads one itself, and a grasp's closing starts from its
+    joint positions (the scenario's ``initial.q`` is where simulation puts the fingers; the hand
+    may be elsewhere, and a position command that starts elsewhere jumps)."""
     monitor = loop.station.diagram.GetSubsystemByName("status_monitor")
-    monitor.start_from(monitor.GetMyMutableContextFromRoot(context), status.seq,
+    monitor.start_from(monitor.GetMyMutableContextFromRoot(context),
                        np.concatenate([status.position, status.velocity]), status.torque_measured)
     if loop.diagram.HasSubsystemNamed("phase_logic"):
         logic = loop.diagram.GetSubsystemByName("phase_logic")

@@ -1,6 +1,7 @@
 """The fake hand: the sim station behind the hand's LCM channels, for the deploy path without a hand.
 
-A HandDriver obeys the commands on the wire as the hand's firmware would; statuses and the tactile
+A HandDriver obeys the commands on the wire as the hand's firmware would (each read once, judged
+on the wall clock), an EstopLatch latches and repeats e-stops; statuses and the tactile
 poses (from the station's ground truth, tactile_frames.TactilePoseFromTruth) go out every control
 period. The plant steps at ``fake_hand_time_step`` (1 ms by default, so that it keeps up with the
 wall clock; hardware/README.md, "Real time"). The loop does only what a hand does; the rolling
@@ -17,18 +18,18 @@ import numpy as np
 
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem
 
 from pinch_drake.control import PinchController
 from pinch_drake.diagram import ClosedLoop, add_loggers, make_station
-from pinch_drake.hardware.config import HardwareConfig
-from pinch_drake.hardware.lcmtypes import estop_t, hand_command_t, hand_status_t, tactile_pose_t
 from pinch_drake.control.modes import MODE_HOLD, MODE_TORQUE
+from pinch_drake.hardware.bus import Inbox, MonotonicClock
+from pinch_drake.hardware.config import HardwareConfig
+from pinch_drake.hardware.lcmtypes import hand_status_t, tactile_pose_t
 from pinch_drake.hardware.protocol import Reason
-from pinch_drake.hardware.safety import HandDriver, joint_limits
+from pinch_drake.hardware.safety import EstopLatch, HandDriver, joint_limits
 from pinch_drake.hardware.tactile_frames import TactilePoseFromTruth
-from pinch_drake.hardware.translators import (EstopReceiver, HandCommandReceiver,
-                                              HandStatusSender, TactilePoseSender, shared)
+from pinch_drake.hardware.translators import HandStatusSender, TactilePoseSender
 from pinch_drake.hardware.station import SENSOR_IDS, joint_names
 from pinch_drake.rig import Rig
 from pinch_drake.scenario import Scenario
@@ -42,8 +43,10 @@ def fake_hand_scenario(scenario: Scenario, config: HardwareConfig) -> Scenario:
 
 
 def build_fake_hand(rig: Rig, lcm: DrakeLcm, config: HardwareConfig,
-                    log_period: float = 0.002) -> ClosedLoop:
-    """Sim station + HandDriver + translators on ``lcm``, logged every ``log_period`` s as
+                    log_period: float = 0.002, clock=None) -> ClosedLoop:
+    """Sim station + HandDriver + EstopLatch + translators on ``lcm``, the driver judging
+    freshness on ``clock`` (None: bus.MonotonicClock at rate 1; the program passes its
+    --real-time-rate's, lock-step tests a bus.ManualClock), logged every ``log_period`` s as
     ``log.<name>``: the station's signals (Station.logged), so that analysis.metrics works on the
     fake hand's log as on a simulation's, with the torques the driver applied
     (``joint_torques``), its own state (``driver``, ``driver_counts``) and the commands it
@@ -56,26 +59,20 @@ def build_fake_hand(rig: Rig, lcm: DrakeLcm, config: HardwareConfig,
     builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
     plant, instances = hand.kinematics.plant, hand.kinematics.instances
     limits = joint_limits(plant, instances, config, scenario.controller.r)
-    driver = builder.AddNamedSystem("driver", HandDriver(limits, period, config))
-    command_sub = builder.AddNamedSystem("command_subscriber", LcmSubscriberSystem.Make(
-        config.command_channel, shared(hand_command_t), lcm))
-    command = builder.AddNamedSystem("command_receiver", HandCommandReceiver(limits.torque.size))
-    builder.Connect(command_sub.get_output_port(), command.get_input_port())
-    for port, target in (("header", "command_header"), ("position", "command_position"),
-                         ("torque", "command_torque")):
-        builder.Connect(command.GetOutputPort(port), driver.GetInputPort(target))
-    estop_sub = builder.AddNamedSystem("estop_subscriber", LcmSubscriberSystem.Make(
-        config.estop_channel, shared(estop_t), lcm))
-    estop = builder.AddNamedSystem("estop_receiver", EstopReceiver())
-    builder.Connect(estop_sub.get_output_port(), estop.get_input_port())
-    builder.Connect(estop.get_output_port(), driver.GetInputPort("estop"))
+    clock = clock or MonotonicClock()
+    driver = builder.AddNamedSystem("driver", HandDriver(
+        limits, period, config, Inbox(lcm, config.command_channel), clock))
+    estop = builder.AddNamedSystem("estop_latch", EstopLatch(
+        lcm, config.estop_channel, Inbox(lcm, config.estop_channel), period,
+        config.estop_repeat_period))
+    builder.Connect(estop.GetOutputPort("estop"), driver.GetInputPort("estop"))
     state = station.port("fingers.state_measured")
     builder.Connect(state, driver.GetInputPort("state_measured"))
     builder.Connect(driver.GetOutputPort("torque"),
                     station.diagram.GetInputPort("fingers.torque_commanded"))
 
     status = builder.AddNamedSystem("status_sender", HandStatusSender(
-        joint_names(plant, instances), period, lambda r: "" if r == 0 else Reason(r).label))
+        joint_names(plant, instances), period, lambda r: Reason(r).fault))
     builder.Connect(state, status.GetInputPort("state"))
     builder.Connect(station.port("fingers.torque_measured"),
                     status.GetInputPort("torque_measured"))
@@ -101,7 +98,7 @@ def build_fake_hand(rig: Rig, lcm: DrakeLcm, config: HardwareConfig,
 
     logged = {name: station.port(port) for name, port in station.logged.items()}
     logged.update({"joint_torques": driver.GetOutputPort("torque"),
-                   "command_header": command.GetOutputPort("header"),
+                   "command_header": driver.GetOutputPort("command_header"),
                    "driver": driver.GetOutputPort("driver"),
                    "driver_counts": driver.GetOutputPort("counts")})
     add_loggers(builder, logged, log_period)

@@ -16,7 +16,8 @@ for _mode, _name in MODE_NAMES.items():
 
 
 class Reason(enum.IntEnum):
-    """Why a side is not passing commands through (0: it is). Logged as a number, named in JSON."""
+    """Why a side is not passing commands through (0: it is). Logged as a number, named in JSON;
+    the hand's ``label`` is its status's ``fault`` ("" for OK; hardware/README.md, "Faults")."""
 
     OK = 0
     NO_STATUS = 1          # controller: no valid status yet, nothing is published
@@ -26,11 +27,30 @@ class Reason(enum.IntEnum):
     NO_COMMAND = 5         # hand: no accepted command yet (or MODE_NONE)
     GUARD_TIME = 6         # hand: a command arrived within command_guard_time of its first status
     STALE_COMMAND = 7      # hand: newest accepted command older than stale_command
-    INVALID_COMMAND = 8    # hand: the newest command was rejected (non-finite, size, mode, seq)
+    INVALID_COMMAND = 8    # controller: the controller asked for no mode or an unknown one, or
+    #                        a non-finite position target
+    OVERRUN = 9            # controller: its decision came more than stale_status after the last
+    NO_CONTACT_FRAMES = 10  # controller: TORQUE wished without a usable pose from both sensors
 
     @property
     def label(self) -> str:
         return self.name.lower()
+
+    @property
+    def fault(self) -> str:
+        """The hand status's ``fault`` for this reason: "" for OK, else the label."""
+        return "" if self == Reason.OK else self.label
+
+
+# The reasons a hand reports as its status's fault (HandDriver's), and what each means.
+HAND_FAULTS = {
+    "": "following the newest accepted command",
+    Reason.NO_COMMAND.label: "holding: no command accepted yet, or the newest is MODE_NONE",
+    Reason.GUARD_TIME.label: "holding: commands arrived within command_guard_time of the hand's "
+                             "first status and were rejected; none accepted yet",
+    Reason.STALE_COMMAND.label: "holding: the newest accepted command is older than stale_command",
+    Reason.ESTOP.label: "holding: an e-stop is latched",
+}
 
 
 def wall_utime() -> int:

@@ -128,10 +128,27 @@ def current_scheduling() -> dict:
             "cpus": sorted(os.sched_getaffinity(0))}
 
 
+def warm_up(diagram, context) -> None:
+    """Computes every discrete update and every output port of ``diagram`` once, on a copy of
+    ``context``: the first evaluation of some systems loads compiled code or allocates (0.3-0.8 s
+    on this machine for the fake hand), which must not fall between a program's first message
+    and its second. Nothing is published and ``context`` is left as it was."""
+    scratch = context.Clone()
+    diagram.CalcForcedDiscreteVariableUpdate(scratch, diagram.AllocateDiscreteVariables())
+
+    def evaluate(system, system_context):
+        for i in range(system.num_output_ports()):
+            system.get_output_port(i).Eval(system_context)
+
+    for system in diagram.GetSystems():
+        evaluate(system, system.GetMyContextFromRoot(scratch))
+
+
 def run_real_time(simulator, period: float, duration: float, rate: float = 1.0,
-                  should_stop=lambda: False) -> LoopTiming:
+                  should_stop=lambda: False, initialize: bool = True) -> LoopTiming:
     """Initializes the simulator (its first messages go out at t_0, the garbage collected
-    before: a collection takes milliseconds, time the peer would spend without an answer), then
+    before: a collection takes milliseconds, time the peer would spend without an answer; with
+    ``initialize`` False the caller has done both, e.g. before waiting for its peer), then
     advances it to k * period at wall time t_0 + k * period / rate, k = 1, 2, ..., until its time
     has advanced by ``duration``.
 
@@ -146,10 +163,12 @@ def run_real_time(simulator, period: float, duration: float, rate: float = 1.0,
     n = int(round(duration / period))
     wall_period = period / rate
     dues, starts, work, cpu = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    gc.collect()
+    if initialize:
+        gc.collect()
     gc.disable()
     try:
-        simulator.Initialize()
+        if initialize:
+            simulator.Initialize()
         t_sim0 = simulator.get_context().get_time()
         t0 = time.monotonic()
         k, i, caught_up, skipped = 1, 0, 0, 0

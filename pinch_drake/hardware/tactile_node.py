@@ -56,12 +56,12 @@ def publish_frames(capture, sensor_id: int, publish, max_frames: int | None = No
 
 
 def run_tactile_node(args) -> int:
-    from pydrake.lcm import DrakeLcm
-
+    from pinch_drake.hardware.bus import open_lcm
     from pinch_drake.hardware.config import load_hardware_config
 
     config = load_hardware_config(args.hardware_config)
-    lcm = DrakeLcm(args.lcm_url or config.lcm_url)
+    lcm = open_lcm(args.lcm_url or config.lcm_url,
+                   "--lcm-url" if args.lcm_url else "lcm_url (hardware config)")
     channel = f"{config.tactile_image_channel}{args.sensor}"
     capture = open_camera(args.camera)
     start = time.monotonic()

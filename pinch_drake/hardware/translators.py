@@ -9,6 +9,7 @@ guards in safety.py decide what to do about it.
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -45,9 +46,22 @@ def shared(lcm_type):
     return Shared
 
 
+def decoded(lcm_type, data: bytes):
+    """``lcm_type.decode(data)``, or None when the bytes are not such a message (another type's
+    fingerprint, truncated, corrupt)."""
+    try:
+        return lcm_type.decode(data)
+    except (ValueError, struct.error, UnicodeDecodeError, IndexError, TypeError, OverflowError,
+            MemoryError):
+        return None
+
+
 def status_problem(msg: hand_status_t, joint_names) -> str | None:
-    """Why a status cannot be used (wrong size or joint order, non-finite, unknown mode), or None."""
+    """Why a status cannot be used (negative seq, wrong size or joint order, non-finite, unknown
+    mode), or None."""
     n = len(joint_names)
+    if msg.seq < 0:
+        return f"seq {msg.seq} < 0"
     if msg.num_joints != n:
         return f"num_joints {msg.num_joints} != {n}"
     if list(msg.joint_name) != list(joint_names):
@@ -62,7 +76,10 @@ def status_problem(msg: hand_status_t, joint_names) -> str | None:
 
 
 def command_problem(msg: hand_command_t, num_joints: int) -> str | None:
-    """Why a command cannot be applied, or None."""
+    """Why a command cannot be applied (negative seq, wrong size, non-finite, unknown mode), or
+    None. (Whether its status_seq names a status the hand sent is the hand's to judge.)"""
+    if msg.seq < 0:
+        return f"seq {msg.seq} < 0"
     if msg.num_joints != num_joints:
         return f"num_joints {msg.num_joints} != {num_joints}"
     if len(msg.position) != num_joints or len(msg.torque) != num_joints:
@@ -113,7 +130,8 @@ class HandCommandSender(LeafSystem):
     """Vectors -> hand_command_t.
 
     Inputs ``command`` [mode; position (n); torque (n)] and ``status_seq``. Output ``lcm_message``,
-    stamped with the wall clock and seq = round(t / period), the controller's tick count.
+    stamped with the wall clock and seq = round(t / period): published every period from t = 0,
+    that is the number of commands published before this one (+1 per message, from 0).
     """
 
     def __init__(self, num_joints: int, period: float):
@@ -178,7 +196,8 @@ class HandStatusSender(LeafSystem):
     """Vectors -> hand_status_t (the hand's side).
 
     Inputs ``state`` [q; v] (2n), ``torque_measured`` (n) and ``driver`` [mode, command_seq,
-    reason] (safety.HandDriver). Output ``lcm_message``, seq = round(t / period).
+    reason] (safety.HandDriver). Output ``lcm_message``, seq = round(t / period) (+1 per message
+    from 0, as HandCommandSender's); ``fault`` is ``reason_labels(reason)``.
     """
 
     def __init__(self, joint_names, period: float, reason_labels):
@@ -258,8 +277,20 @@ def image_message(sensor_id: int, image: np.ndarray, utime: int | None = None) -
     return msg
 
 
+def pose_problem(msg: tactile_pose_t, sensor_id: int) -> str | None:
+    """Why a tactile pose cannot be used (no utime, another sensor's, non-finite), or None."""
+    if msg.utime <= 0:
+        return f"utime {msg.utime} <= 0"
+    if msg.sensor_id != sensor_id:
+        return f"sensor_id {msg.sensor_id} != {sensor_id}"
+    if not math.isfinite(msg.e_ssim + msg.depth + msg.roll + msg.pitch):
+        return "non-finite value"
+    return None
+
+
 class TactilePoseReceiver(LeafSystem):
-    """tactile_pose_t -> ``pose`` [valid, contact, e_ssim, z, roll, pitch] (z in m, angles rad)."""
+    """tactile_pose_t -> ``pose`` [valid, contact, e_ssim, z, roll, pitch] (z in m, angles rad;
+    zeros when pose_problem finds one)."""
 
     def __init__(self, sensor_id: int):
         super().__init__()
@@ -270,10 +301,11 @@ class TactilePoseReceiver(LeafSystem):
 
     def _calc(self, context, output: BasicVector) -> None:
         msg = self._message.Eval(context)
-        values = [float(msg.contact), msg.e_ssim, msg.depth, msg.roll, msg.pitch]
-        valid = (msg.utime > 0 and msg.sensor_id == self._sensor_id
-                 and all(math.isfinite(x) for x in values))
-        output.SetFromVector([1.0] + values if valid else np.zeros(6))
+        if pose_problem(msg, self._sensor_id) is None:
+            output.SetFromVector([1.0, float(msg.contact), msg.e_ssim, msg.depth, msg.roll,
+                                  msg.pitch])
+        else:
+            output.SetFromVector(np.zeros(6))
 
 
 class TactilePoseSender(LeafSystem):
@@ -297,22 +329,11 @@ class TactilePoseSender(LeafSystem):
         output.set_value(msg)
 
 
-class EstopReceiver(LeafSystem):
-    """estop_t -> ``estop`` [1 while the newest e-stop message says stop, else 0]."""
-
-    def __init__(self):
-        super().__init__()
-        self._message = self.DeclareAbstractInputPort(
-            "lcm_message", AbstractValue.Make(estop_t()))
-        self.DeclareVectorOutputPort("estop", 1, self._calc, {self._message.ticket()})
-
-    def _calc(self, context, output: BasicVector) -> None:
-        output.SetAtIndex(0, float(bool(self._message.Eval(context).stop)))
-
-
-def estop_message(stop: bool, source: str, reason: str) -> estop_t:
+def estop_message(stop: bool, source: str, reason: str, utime: int | None = None) -> estop_t:
+    """An e-stop (``stop``) or a release, issued now (``utime``: the event's identity,
+    safety.EstopLatch) by ``source`` for ``reason``."""
     msg = estop_t()
-    msg.utime = wall_utime()
+    msg.utime = wall_utime() if utime is None else utime
     msg.stop = stop
     msg.source = source
     msg.reason = reason
