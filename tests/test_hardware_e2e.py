@@ -207,9 +207,8 @@ sleep 1
     --json hardware.json > hardware.txt 2>&1 & CTRL=$!
 until grep -q "waiting for the hand" hardware.txt; do sleep 0.1; done
 sleep 5
-{python} -c 'import time; print(repr(time.time()))' > stall.txt
-kill -STOP $CTRL; sleep {stall}; kill -CONT $CTRL
-{python} -c 'import time; print(repr(time.time()))' >> stall.txt
+echo $EPOCHREALTIME > stall.txt; kill -STOP $CTRL; sleep {stall}; kill -CONT $CTRL
+echo $EPOCHREALTIME >> stall.txt
 sleep 3
 {bin}/pinch-drake estop --reason e2e > estop.txt
 sleep 0.5
@@ -270,8 +269,10 @@ def test_no_obeyed_command_is_computed_from_a_status_older_than_the_stale_limit(
 def test_a_stalled_controller_holds_counts_the_overrun_and_resumes_from_the_held_torque(faults):
     stop, cont = faults["stall"]
     commands = faults["commands"]
-    before = [m for m in commands if m.utime * 1e-6 < stop]
-    after = [m for m in commands if m.utime * 1e-6 > cont]
+    # The stall: the longest silence of the controller between SIGSTOP and SIGCONT.
+    window = [k for k, m in enumerate(commands) if stop - 0.002 <= m.utime * 1e-6 <= cont + 0.002]
+    k = max(window[1:], key=lambda k: commands[k].utime - commands[k - 1].utime)
+    before, after = commands[:k], commands[k:]
     gap = (after[0].utime - before[-1].utime) * 1e-3
     print(f"stalled {1e3 * (cont - stop):.1f} ms (SIGSTOP to SIGCONT); commands {gap:.1f} ms "
           f"apart around it; first after: mode {after[0].mode}; overruns counted "

@@ -42,6 +42,27 @@ class Reason(enum.IntEnum):
         return "" if self == Reason.OK else self.label
 
 
+# Each reason: (the side that logs it, when).
+REASONS = {
+    Reason.OK: ("both", "passing commands through / following them"),
+    Reason.NO_STATUS: ("controller", "no valid status read yet: MODE_NONE commands"),
+    Reason.STALE_STATUS: ("controller", "the newest status may be older than stale_status "
+                                        "(or arrived before the first decision): HOLD"),
+    Reason.ESTOP: ("both", "an e-stop is latched: HOLD"),
+    Reason.NONFINITE_TORQUE: ("controller", "the control law gave a non-finite torque: HOLD"),
+    Reason.NO_COMMAND: ("hand", "no command accepted yet, or the newest is MODE_NONE: HOLD"),
+    Reason.GUARD_TIME: ("hand", "commands rejected within command_guard_time of its first "
+                                "status: HOLD"),
+    Reason.STALE_COMMAND: ("hand", "the newest accepted command is older than stale_command: "
+                                   "HOLD"),
+    Reason.INVALID_COMMAND: ("controller", "the controller side asked for MODE_NONE, an unknown "
+                                           "mode or a non-finite target: HOLD"),
+    Reason.OVERRUN: ("controller", "this decision came more than stale_status after the "
+                                   "previous one (the loop stalled): HOLD, counted"),
+    Reason.NO_CONTACT_FRAMES: ("controller", "TORQUE wished without a usable pose from both "
+                                             "sensors (contact_frames_fallback hold): HOLD"),
+}
+
 # The reasons a hand reports as its status's fault (HandDriver's), and what each means.
 HAND_FAULTS = {
     "": "following the newest accepted command",

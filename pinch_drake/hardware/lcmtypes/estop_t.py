@@ -10,7 +10,8 @@ import struct
 class estop_t(object):
     """
     Emergency stop, on HAND_ESTOP, from any process. stop = true latches both the controller and
-    the hand in HOLD; only a message with stop = false releases them.
+    the hand in HOLD until a release (stop = false) issued after it; each side re-publishes a
+    latched stop unchanged every estop_repeat_period (hardware/README.md, "E-stop").
     """
 
     __slots__ = ["utime", "stop", "source", "reason"]
@@ -22,7 +23,7 @@ class estop_t(object):
     def __init__(self):
         self.utime = 0
         """
-        [us since the Unix epoch]
+        when it was issued [us since the Unix epoch]: the event's identity, kept by repeats
         LCM Type: int64_t
         """
 

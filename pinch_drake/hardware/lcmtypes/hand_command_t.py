@@ -9,7 +9,7 @@ import struct
 
 class hand_command_t(object):
     """
-    A command to the hand, published by the controller at 1 kHz on HAND_COMMAND.
+    A command to the hand, published by the controller at 1 kHz on HAND_COMMAND (hardware/README.md).
     Joint order: that of the latest hand_status_t (finger 1 j1..jn, then finger 2).
     """
 
@@ -20,9 +20,9 @@ class hand_command_t(object):
     __dimensions__ = [None, None, None, None, None, ["num_joints"], ["num_joints"]]
 
     MODE_NONE = 0
-    """ not commanding: the hand ignores the message """
+    """ not a command: the hand holds (fault "no_command") """
     MODE_HOLD = 1
-    """ hold the joint positions measured on entering HOLD """
+    """ hold the joint positions and the torques latched on entering HOLD """
     MODE_POSITION = 2
     """ track `position` with the hand's own joint PD """
     MODE_TORQUE = 3
@@ -37,13 +37,14 @@ class hand_command_t(object):
 
         self.seq = 0
         """
-        +1 per command (the controller's tick count)
+        0 for the controller's first command, +1 per command
         LCM Type: int64_t
         """
 
         self.status_seq = 0
         """
-        seq of the hand_status_t the command was computed from
+        seq of the hand_status_t the command was computed from (the hand rejects a command naming
+        a status it never sent)
         LCM Type: int64_t
         """
 
@@ -57,13 +58,14 @@ class hand_command_t(object):
         """ LCM Type: int32_t """
         self.position = []
         """
-        joint targets for MODE_POSITION [rad]
+        joint targets for MODE_POSITION [rad]; in the other modes the measured position of
+        status_seq, which the hand ignores
         LCM Type: double[num_joints]
         """
 
         self.torque = []
         """
-        joint torques for MODE_TORQUE [N m], positive along each joint axis
+        joint torques for MODE_TORQUE [N m], positive along each joint axis; zero otherwise
         LCM Type: double[num_joints]
         """
 

@@ -8,7 +8,10 @@ from io import BytesIO
 import struct
 
 class hand_status_t(object):
-    """ The hand's measured joint state, published by the hand driver at 1 kHz on HAND_STATUS. """
+    """
+    The hand's measured joint state, published by the hand driver at 1 kHz on HAND_STATUS
+    (hardware/README.md).
+    """
 
     __slots__ = ["utime", "seq", "command_seq", "mode", "fault", "num_joints", "joint_name", "position", "velocity", "torque_measured"]
 
@@ -43,7 +46,8 @@ class hand_status_t(object):
 
         self.fault = ""
         """
-        why the hand holds instead of following commands; "" when it does not
+        why the hand holds instead of following commands ("no_command", "guard_time",
+        "stale_command", "estop"); "" when it does not
         LCM Type: string
         """
 
