@@ -61,12 +61,12 @@ def joint_table(hand) -> str:
     """The wire's joints of ``hand`` in order, with the model's axes, ranges and limits."""
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    from pinch_drake.hand import finger_joints, make_finger_plant, tip_frames
+    from pinch_drake.hand import finger_joints, tip_frames
     from pinch_drake.hardware.config import HardwareConfig
     from pinch_drake.hardware.safety import joint_limits
-    from pinch_drake.station.hardware import joint_names
+    from pinch_drake.hardware.station import joint_names
 
-    plant, instances = make_finger_plant(hand)
+    plant, instances = hand.kinematics.plant, hand.kinematics.instances
     names = joint_names(plant, instances)
     limits = joint_limits(plant, instances, HardwareConfig(), hand.tip_radius)
     joints = finger_joints(plant, instances)
