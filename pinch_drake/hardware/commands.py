@@ -55,9 +55,7 @@ def add_commands(sub) -> None:
     estop.add_argument("--lcm-url", help="LCM URL (default: the hardware config's lcm_url)")
     estop.add_argument("--hardware-config", metavar="FILE")
     estop.set_defaults(run=cmd_estop)
-    from pinch_drake.hardware.hand_check import add_command
-
-    add_command(sub)
+    add_hand_check(sub)
 
 
 def open_bus(args, config):
@@ -317,3 +315,57 @@ def cmd_estop(args) -> int:
           f"the controller and the hand latch it and repeat a stop every "
           f"{config.estop_repeat_period:g} s")
     return 0
+
+
+def add_hand_check(sub) -> None:
+    p = sub.add_parser("hand-check", help="check a hand driver against hardware/README.md from "
+                                          "the controller's side (start it before the driver)")
+    p.add_argument("--lcm-url", help="LCM URL (default: the hardware config's lcm_url)")
+    p.add_argument("--hardware-config", metavar="FILE",
+                   help="YAML of HardwareConfig fields, the ones the hand was configured with")
+    p.add_argument("--real-time-rate", type=float, default=1.0,
+                   help="hand seconds per wall second, the hand's (default 1)")
+    p.add_argument("--period", type=float, default=0.001,
+                   help="control period [s] (default 0.001: the wire's 1 kHz)")
+    p.add_argument("--slack", type=float, default=0.02,
+                   help="how much a reaction may be early or late [s of hand time] (default 0.02)")
+    p.add_argument("--wait", type=float, default=10.0,
+                   help="wall seconds to wait for the hand's first status (default 10)")
+    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    p.set_defaults(run=cmd_hand_check)
+
+
+def cmd_hand_check(args) -> int:
+    from pinch_drake.hardware.bus import MonotonicClock
+    from pinch_drake.hardware.config import load_hardware_config
+    from pinch_drake.hardware.hand_check import HandChecker, run_real_time
+
+    config = load_hardware_config(args.hardware_config)
+    check_outputs(args, plot=None)
+    check_rate(args.real_time_rate)
+    for option, value in (("--period", args.period), ("--slack", args.slack),
+                          ("--wait", args.wait)):
+        if not (math.isfinite(value) and value > 0):
+            raise UserError(f"{option}: must be a finite number > 0, got {value}")
+    lcm = open_bus(args, config)
+    clock = MonotonicClock(args.real_time_rate)
+    checker = HandChecker(config, args.period, args.slack, wait=args.wait * args.real_time_rate,
+                          rate=args.real_time_rate)
+    stop = _stop_on_signals()
+    print(f"hand-check on {lcm.get_lcm_url()}: waiting for the hand on "
+          f"{config.status_channel}", flush=True)
+    run_real_time(checker, lcm, clock, args.period, should_stop=lambda: bool(stop))
+    if stop:
+        print("pinch-drake: hand-check interrupted; nothing judged", flush=True)
+        return 130
+    results = checker.results()
+    for r in results:
+        print(f"  {'PASS' if r.passed else 'FAIL'} {r.name:20s} {r.detail}")
+    failed = [r.name for r in results if not r.passed]
+    print(f"hand-check: {len(results) - len(failed)} of {len(results)} checks passed"
+          + (f"; failed: {', '.join(failed)}" if failed else ""))
+    if args.json:
+        write_json(args.json, {"lcm_url": lcm.get_lcm_url(), "real_time_rate": args.real_time_rate,
+                               "slack_s": args.slack, "passed": not failed,
+                               "checks": [r.as_dict() for r in results]})
+    return EXIT_FAILED if failed else 0

@@ -7,7 +7,8 @@ silence, an e-stop and its release) and records every status and e-stop message 
 it arrived; ``results()`` then judges, check by check (CHECKS), whether the driver did what the
 README says a hand must. It shares no code with the fake hand's HandDriver beyond the wire types
 and the README's constants: a second reading of the protocol. ``run_real_time`` drives it
-against a bus (the command); the tests also step it in lock step with a hand on memq://.
+against a bus (the command, `pinch-drake hand-check`, in hardware/commands.py); the tests also
+step it in lock step with a hand on memq://.
 
 The script moves the fingers a little: POSITION commands hold them where they are, the TORQUE
 step adds ``check_torque`` (0.05 N m) to each joint's measured torque for 30 ms, and HOLD keeps
@@ -29,7 +30,6 @@ from pinch_drake.control.modes import (MODE_HOLD, MODE_NAMES, MODE_NONE, MODE_PO
                                        MODE_TORQUE, MODES)
 from pinch_drake.hardware.protocol import HAND_FAULTS, wall_utime
 from pinch_drake.hardware.translators import decoded
-from pinch_drake.output import EXIT_FAILED, UserError, write_json
 
 # What each check asks of the hand (hardware/README.md), in the order of the report.
 CHECKS = {
@@ -616,63 +616,3 @@ def run_real_time(checker: HandChecker, lcm, clock, period: float,
                 time.sleep(min(remaining, 1e-4))
         for channel, data in checker.tick(clock.now()):
             lcm.Publish(channel, data)
-
-
-def add_command(sub) -> None:
-    p = sub.add_parser("hand-check", help="check a hand driver against hardware/README.md from "
-                                          "the controller's side (start it before the driver)")
-    p.add_argument("--lcm-url", help="LCM URL (default: the hardware config's lcm_url)")
-    p.add_argument("--hardware-config", metavar="FILE",
-                   help="YAML of HardwareConfig fields, the ones the hand was configured with")
-    p.add_argument("--real-time-rate", type=float, default=1.0,
-                   help="hand seconds per wall second, the hand's (default 1)")
-    p.add_argument("--period", type=float, default=0.001,
-                   help="control period [s] (default 0.001: the wire's 1 kHz)")
-    p.add_argument("--slack", type=float, default=0.02,
-                   help="how much a reaction may be early or late [s of hand time] (default 0.02)")
-    p.add_argument("--wait", type=float, default=10.0,
-                   help="wall seconds to wait for the hand's first status (default 10)")
-    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
-    p.set_defaults(run=cmd_hand_check)
-
-
-def cmd_hand_check(args) -> int:
-    import signal
-
-    from pinch_drake.hardware.bus import MonotonicClock
-    from pinch_drake.hardware.commands import check_rate, open_bus
-    from pinch_drake.hardware.config import load_hardware_config
-
-    from pinch_drake.command_line import check_outputs
-
-    config = load_hardware_config(args.hardware_config)
-    check_outputs(args, plot=None)
-    check_rate(args.real_time_rate)
-    for option, value in (("--period", args.period), ("--slack", args.slack),
-                          ("--wait", args.wait)):
-        if not (math.isfinite(value) and value > 0):
-            raise UserError(f"{option}: must be a finite number > 0, got {value}")
-    lcm = open_bus(args, config)
-    clock = MonotonicClock(args.real_time_rate)
-    checker = HandChecker(config, args.period, args.slack, wait=args.wait * args.real_time_rate,
-                          rate=args.real_time_rate)
-    stop = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.append(True))
-    print(f"hand-check on {lcm.get_lcm_url()}: waiting for the hand on "
-          f"{config.status_channel}", flush=True)
-    run_real_time(checker, lcm, clock, args.period, should_stop=lambda: bool(stop))
-    if stop:
-        print("pinch-drake: hand-check interrupted; nothing judged", flush=True)
-        return 130
-    results = checker.results()
-    for r in results:
-        print(f"  {'PASS' if r.passed else 'FAIL'} {r.name:20s} {r.detail}")
-    failed = [r.name for r in results if not r.passed]
-    print(f"hand-check: {len(results) - len(failed)} of {len(results)} checks passed"
-          + (f"; failed: {', '.join(failed)}" if failed else ""))
-    if args.json:
-        write_json(args.json, {"lcm_url": lcm.get_lcm_url(), "real_time_rate": args.real_time_rate,
-                               "slack_s": args.slack, "passed": not failed,
-                               "checks": [r.as_dict() for r in results]})
-    return EXIT_FAILED if failed else 0
