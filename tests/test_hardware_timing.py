@@ -290,3 +290,22 @@ def test_across_a_hand_restart_the_controller_holds_and_the_new_hand_rejects_its
     hand = peer.command_counts()
     assert hand["accepted"] == 0 and hand["invalid"] >= 70
     assert peer.hand_reason() != Reason.OK
+
+
+@pytest.mark.parametrize("sent_at, mode", [(0.004, MODE_TORQUE), (0.0051, MODE_HOLD)])
+def test_a_command_whose_status_went_stale_before_it_was_sent_goes_out_as_hold(sent_at, mode):
+    """The process stalled between the decision and the send: by the time the sender stamps the
+    command, its status (arrived at 0 s) is older than stale_status, so it sends HOLD, zero
+    torque, instead."""
+    from pinch_drake.hardware.bus import ManualClock
+    from pinch_drake.hardware.translators import HandCommandSender
+
+    clock = ManualClock(sent_at)
+    sender = HandCommandSender(8, PERIOD, clock, CONFIG.stale_status)
+    context = sender.CreateDefaultContext()
+    sender.GetInputPort("command").FixValue(context, np.concatenate(([MODE_TORQUE],
+                                                                     np.zeros(8), np.ones(8))))
+    sender.GetInputPort("status_seq").FixValue(context, [3])
+    sender.GetInputPort("status_arrival").FixValue(context, [0.0])
+    msg = sender.get_output_port().Eval(context)
+    assert msg.mode == mode and (any(msg.torque) == (mode == MODE_TORQUE))

@@ -139,7 +139,8 @@ class StatusMonitor(_Guard):
 
     Outputs ``state_measured`` [q; v] and ``torque_measured`` of the newest accepted status
     (before one, those given to start_from, or zeros), ``status_age`` [s] (inf before the first
-    and while its arrival is unknown), ``status_seq`` (-1 before the first), ``overrun`` [1 in an
+    and while its arrival is unknown), ``status_arrival`` (the clock's reading it is taken to
+    have arrived at: -inf before the first, or unknown), ``status_seq`` (-1 before the first), ``overrun`` [1 in an
     overrunning decision] and ``counts`` [accepted, rejected, duplicate, out_of_order, overruns,
     lost] (lost: dropped by a full inbox before being read).
     """
@@ -159,7 +160,8 @@ class StatusMonitor(_Guard):
         initial[:4] = [0.0, np.nan, -1.0, UNKNOWN_ARRIVAL]
         self._declare_decision(initial.size, period, initial)
         for name, size in (("state_measured", 2 * n), ("torque_measured", n), ("status_age", 1),
-                           ("status_seq", 1), ("overrun", 1), ("counts", len(self.COUNTS))):
+                           ("status_arrival", 1), ("status_seq", 1), ("overrun", 1),
+                           ("counts", len(self.COUNTS))):
             self.DeclareVectorOutputPort(name, size, self._output(name),
                                          {self._decision.ticket()})
 
@@ -202,7 +204,8 @@ class StatusMonitor(_Guard):
             s[H + 2 * n:] = newest.torque_measured
         s[self._PREVIOUS] = now
         return s, {"state_measured": s[H:H + 2 * n], "torque_measured": s[H + 2 * n:],
-                   "status_age": [now - s[self._ARRIVAL]], "status_seq": [s[self._SEQ]],
+                   "status_age": [now - s[self._ARRIVAL]], "status_arrival": [s[self._ARRIVAL]],
+                   "status_seq": [s[self._SEQ]],
                    "overrun": [float(overrun)], "counts": s[C:C + len(self.COUNTS)]}
 
 

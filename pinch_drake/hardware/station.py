@@ -72,9 +72,11 @@ def make_hardware_station(rig: Rig, lcm: DrakeLcm, config: HardwareConfig,
     for port in ("state_measured", "status_age", "status_seq", "overrun"):
         builder.Connect(monitor.GetOutputPort(port), guard.GetInputPort(port))
     builder.Connect(estop.GetOutputPort("estop"), guard.GetInputPort("estop"))
-    sender = builder.AddNamedSystem("command_sender", HandCommandSender(n, period))
+    sender = builder.AddNamedSystem("command_sender", HandCommandSender(
+        n, period, clock, config.stale_status))
     builder.Connect(guard.GetOutputPort("command"), sender.GetInputPort("command"))
-    builder.Connect(monitor.GetOutputPort("status_seq"), sender.GetInputPort("status_seq"))
+    for port in ("status_seq", "status_arrival"):
+        builder.Connect(monitor.GetOutputPort(port), sender.GetInputPort(port))
     publisher = builder.AddNamedSystem("command_publisher", LcmPublisherSystem.Make(
         config.command_channel, hand_command_t, lcm, publish_period=period))
     builder.Connect(sender.get_output_port(), publisher.get_input_port())

@@ -17,7 +17,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from pinch_drake.hardware.lcmtypes import (estop_t, hand_command_t, hand_status_t,
                                            tactile_image_t, tactile_pose_t)
-from pinch_drake.control.modes import MODES
+from pinch_drake.control.modes import MODE_HOLD, MODE_NONE, MODES
 from pinch_drake.hardware.protocol import wall_utime
 
 PROCESSED_SIZE = (240, 135)  # (width, height) of a processed TacTip frame (section dnn)
@@ -132,18 +132,26 @@ class HandCommandSender(LeafSystem):
     Inputs ``command`` [mode; position (n); torque (n)] and ``status_seq``. Output ``lcm_message``,
     stamped with the wall clock and seq = round(t / period): published every period from t = 0,
     that is the number of commands published before this one (+1 per message, from 0).
+
+    With a ``clock`` and ``stale_status``, input ``status_arrival`` (StatusMonitor: when the
+    status the command was computed from arrived, on that clock): a command that is neither
+    HOLD nor NONE goes out as HOLD with zero torque when, by the time it is sent, that status
+    is older than ``stale_status`` (the process stalled between the decision and the send).
     """
 
-    def __init__(self, num_joints: int, period: float):
+    def __init__(self, num_joints: int, period: float, clock=None,
+                 stale_status: float | None = None):
         super().__init__()
         self._n = num_joints
         self._period = period
+        self._clock, self._stale = clock, stale_status
         self._command = self.DeclareVectorInputPort("command", 2 * num_joints + 1)
         self._status_seq = self.DeclareVectorInputPort("status_seq", 1)
+        self._arrival = self.DeclareVectorInputPort("status_arrival", 1)
         self.DeclareAbstractOutputPort(
             "lcm_message", lambda: AbstractValue.Make(hand_command_t()), self._calc,
             prerequisites_of_calc={self._command.ticket(), self._status_seq.ticket(),
-                                   self.time_ticket()})
+                                   self._arrival.ticket(), self.time_ticket()})
 
     def _calc(self, context, output) -> None:
         n = self._n
@@ -156,6 +164,10 @@ class HandCommandSender(LeafSystem):
         msg.num_joints = n
         msg.position = u[1:1 + n].tolist()
         msg.torque = u[1 + n:].tolist()
+        if (self._clock is not None and msg.mode not in (MODE_HOLD, MODE_NONE)
+                and not self._clock.now() - self._arrival.Eval(context)[0]
+                <= self._stale + 1e-9):
+            msg.mode, msg.torque = MODE_HOLD, [0.0] * n
         output.set_value(msg)
 
 
