@@ -18,8 +18,8 @@ Two conventions, for two uses:
   2 is then the mirror image of frame 1 through the plane normal to t1t2, with t_y flipped, so the
   two fingers' versions of condition 3 agree: t_y1.t1t2 = t_y2.t1t2 (= sin beta_psi) and
   t_x1.t1t2 = -t_x2.t1t2 (= sin beta_phi), and the paper's equilibrium exists wherever condition 1
-  holds. Neither the paper's own t_y1 ~ t_y2 (DESIGN.md; inconsistent unless t_y.t1t2 = 0, it
-  squeezes a trapezoid out of the grasp) nor the per-finger frames above (consistent only when
+  holds. Neither the paper's own t_y1 ~ t_y2 (an earlier DESIGN.md; inconsistent unless
+  t_y.t1t2 = 0, it squeezes a trapezoid out of the grasp) nor the per-finger frames above (consistent only when
   |n_z1.y| = |n_z2.y|; an off-plane trapezoid or sphere grasp then drifts at ~1e-4 rad/s forever
   on the rigid reference model) has that property. Passivity (the appendix) holds for any frames.
 """

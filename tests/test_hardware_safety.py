@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
 
 from hardware_peer import LockstepPeer, corrupt_command, corrupt_status
 from pinch_drake.control.modes import MODE_HOLD, MODE_NONE, MODE_POSITION, MODE_TORQUE

@@ -8,7 +8,6 @@ from pydrake.common.value import AbstractValue
 
 from pinch_drake import contact_frames
 from pinch_drake.hand import make_finger_plant, make_hand, tip_frames
-from pinch_drake.tactile.render import RenderConfig
 from pinch_drake.resources import ResourceError
 from pinch_drake.tactile.model import load_model
 from pinch_drake.tactile.pose import PoseRanges, normal_from_pose

@@ -1,6 +1,6 @@
 """The passivity check of the paper's appendix on a logged run: dV/dt + W = 0, with W >= 0.
 
-V and W are those of DESIGN.md and ``storage``: V = 1/2 x'^T M_s x' + f_d |p_t2 - p_t1|
+V and W are those of docs/DESIGN.md and ``storage``: V = 1/2 x'^T M_s x' + f_d |p_t2 - p_t1|
 + r f_d (1 - cos phi + 1 - cos psi), W = sum_j k_vj q_j'^2 + sum_i K_s (c1c2 . w_rel_i)^2, and
 the energy-balance residual e(t) = V(t) - V(0) + int_0^t W. On the reference station (rigid
 rolling, continuous-time controller) e = 0 up to integration error. On the sim station the tips
