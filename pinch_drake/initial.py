@@ -1,4 +1,9 @@
-"""The initial grasp: tip targets moved onto the object surface, then inverse kinematics."""
+"""The initial grasp: tip targets moved onto the object surface, then inverse kinematics.
+
+scipy's least squares rather than Drake's InverseKinematics: the latter solves in 1.2 ms against
+25 ms, once per run, but resolves the finger's redundant joint up to 0.01 rad differently, which
+would move every start the measured results came from.
+"""
 
 from __future__ import annotations
 

@@ -73,9 +73,11 @@ FIELDS = field_paths()
 
 # --- values ------------------------------------------------------------------------------------
 
-NUMBER_TEXT = st.sampled_from(["0.005", "0.02", "1", "0", "-1", "-0.5", "1e308", "1e400", "inf",
+# The valid numbers are small, so that a case that is valid runs for moments (a payload bisection
+# runs --settle + trials x --duration simulated seconds).
+NUMBER_TEXT = st.sampled_from(["0.005", "0.02", "0", "-1", "-0.5", "1e308", "1e400", "inf",
                                "-inf", "nan", "abc", "", "3,5", "0x10"])
-INT_TEXT = st.sampled_from(["1", "2", "3", "0", "-1", "10000000000", "1.5", "x", ""])
+INT_TEXT = st.sampled_from(["1", "2", "0", "-1", "10000000000", "1.5", "x", ""])
 YAML_VALUE = st.one_of(
     st.sampled_from([".nan", ".inf", "-.inf", "0", "-1", "1e300", "true", "null", "''", "[]",
                      "{}", "abc", "[1, 2]", "[.nan, 0, 0]", "[1, 2, 3, 4, 5, 6, 7, 8, 9]",
@@ -224,10 +226,13 @@ def test_every_command_runs_or_stops_in_one_line(tmp_path_factory, data):
     handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     previous = signal.signal(signal.SIGALRM, _timeout)
     signal.alarm(CASE_TIMEOUT_S)
+    cwd = os.getcwd()
+    os.chdir(tmp)  # default output folders (a sweep's sweep_<spec>) land in the case's folder
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             code = main(argv)
     finally:
+        os.chdir(cwd)
         signal.alarm(0)
         signal.signal(signal.SIGALRM, previous)
         for s, handler in handlers.items():

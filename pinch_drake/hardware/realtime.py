@@ -1,6 +1,9 @@
 """Paces a Simulator against the wall clock, one control period per tick, and times the ticks;
 optionally under SCHED_FIFO on a pinned CPU with its memory locked (hardware/README.md, "Real
-time")."""
+time"). Hand-written rather than Simulator.set_target_realtime_rate, which paces the simulation
+but records no tick timing and, once behind, catches up without limit, where a controller must
+skip stale ticks (tests/test_realtime.py).
+"""
 
 from __future__ import annotations
 

@@ -3,7 +3,9 @@ run's record saved at once by the coordinating process, so a stopped sweep resum
 
 A record is ``OUT/runs/<run_id>.json``, written atomically (output.write_json): a run either has
 a complete record or none. Resuming skips every run that has one and repeats none of them; a lock
-on ``OUT/.lock`` keeps two sweeps from writing the same folder at once.
+on ``OUT/.lock`` keeps two sweeps from writing the same folder at once. A process pool of its
+own (concurrent.futures, or Dask's cluster for more than one machine) because a run holds a
+Drake diagram that cannot be pickled: each worker builds its own from the run's scenario.
 """
 
 from __future__ import annotations
