@@ -11,14 +11,13 @@ import typing
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump, yaml_load_typed
+from pydrake.common.yaml import yaml_dump
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from pinch_drake.hand import Hand, HandError, scenario_hand
 from pinch_drake.tactile.config import TactileConfig
 from pinch_drake.validation import (ScenarioError, all_finite, finite_nonnegative,  # noqa: F401
-                                    finite_positive, parse_yaml, parse_yaml_value, read_yaml_file,
-                                    require)
+                                    finite_positive, load_typed, parse_yaml_value, require)
 from pinch_drake.resources import ResourceError, diagram_path, model_path
 
 OBJECT_SHAPES = ("cube", "trapezoid", "sphere", "ellipsoid", "cylinder")
@@ -420,47 +419,6 @@ def _check_field_path(schema, parts: list[str], where: str, prefix: str = "") ->
         _check_field_path(inner[0], parts[1:], where, f"{prefix}{name}.")
 
 
-def load_typed(schema, path: Path | None, defaults=None, text: str | None = None,
-               where: str | None = None):
-    """``yaml_load_typed`` of the file ``path`` (or of ``text``), its errors as one-line
-    ScenarioErrors naming ``where`` (default: the file) and, for a value of the wrong type or
-    shape, the dotted name of the field. The YAML is read strictly first (read_yaml_file: not
-    well-formed, a key given twice, not a mapping: each one line)."""
-    where = where or str(path)
-    if text is None:
-        text, data = read_yaml_file(path)
-    else:
-        data = parse_yaml(text, where)
-    try:
-        return yaml_load_typed(schema=schema, data=text, defaults=defaults)
-    except RuntimeError as e:
-        raise ScenarioError(f"{where}: {_first_line(e)}") from None
-    except (AssertionError, TypeError, ValueError) as e:  # Drake's YAML reader on a wrong shape
-        field = _bad_field(schema, data)
-        raise ScenarioError(f"{where}: {field + ': ' if field else ''}a value has the wrong type "
-                            f"or shape ({_first_line(e)})") from None
-
-
-def _bad_field(schema, data, prefix: str = "") -> str | None:
-    """The dotted name of the first field in the YAML mapping ``data`` that ``schema`` cannot
-    load, descending into nested dataclasses."""
-    if not isinstance(data, dict):
-        return None
-    hints = typing.get_type_hints(schema)
-    for key, value in data.items():
-        try:
-            yaml_load_typed(schema=schema, data=yaml_dump({key: value}),
-                            allow_schema_with_no_yaml=True)
-        except (AssertionError, TypeError, ValueError):
-            hint = hints.get(key)
-            inner = [t for t in (hint, *typing.get_args(hint)) if dc.is_dataclass(t)]
-            deeper = _bad_field(inner[0], value, f"{prefix}{key}.") if inner else None
-            return deeper or f"{prefix}{key}"
-        except RuntimeError:
-            continue
-    return None
-
-
 def validate(scenario: Scenario, where: str = "scenario") -> None:
     """Raises ScenarioError ``<where>: <field>: <what is valid>`` for the first field whose value
     cannot be simulated (each config checks its own fields: ``<Config>.validate``)."""
@@ -488,6 +446,3 @@ def object_model_file(shape: str) -> Path:
     """The SDF file of ``object.shape``: a bundled model, or the user's file."""
     return Path(shape) if shape.endswith(".sdf") else model_path(f"sdf/{shape}.sdf")
 
-
-def _first_line(e: Exception) -> str:
-    return str(e).strip().splitlines()[0]

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses as dc
 import math
+import typing
 from pathlib import Path
 
 import yaml
+from pydrake.common.yaml import yaml_dump, yaml_load_typed
 
 
 class ScenarioError(ValueError):
@@ -95,3 +98,48 @@ def read_yaml_file(path) -> tuple[str, dict]:
     if "\0" in text:
         raise ScenarioError(f"{path}: not a text file (it holds NUL bytes)")
     return text, parse_yaml(text, str(path))
+
+
+def load_typed(schema, path: Path | None, defaults=None, text: str | None = None,
+               where: str | None = None):
+    """``yaml_load_typed`` of the file ``path`` (or of ``text``), its errors as one-line
+    ScenarioErrors naming ``where`` (default: the file) and, for a value of the wrong type or
+    shape, the dotted name of the field. The YAML is read strictly first (read_yaml_file: not
+    well-formed, a key given twice, not a mapping: each one line)."""
+    where = where or str(path)
+    if text is None:
+        text, data = read_yaml_file(path)
+    else:
+        data = parse_yaml(text, where)
+    try:
+        return yaml_load_typed(schema=schema, data=text, defaults=defaults)
+    except RuntimeError as e:
+        raise ScenarioError(f"{where}: {_first_line(e)}") from None
+    except (AssertionError, TypeError, ValueError) as e:  # Drake's YAML reader on a wrong shape
+        field = _bad_field(schema, data)
+        raise ScenarioError(f"{where}: {field + ': ' if field else ''}a value has the wrong type "
+                            f"or shape ({_first_line(e)})") from None
+
+
+def _bad_field(schema, data, prefix: str = "") -> str | None:
+    """The dotted name of the first field in the YAML mapping ``data`` that ``schema`` cannot
+    load, descending into nested dataclasses."""
+    if not isinstance(data, dict):
+        return None
+    hints = typing.get_type_hints(schema)
+    for key, value in data.items():
+        try:
+            yaml_load_typed(schema=schema, data=yaml_dump({key: value}),
+                            allow_schema_with_no_yaml=True)
+        except (AssertionError, TypeError, ValueError):
+            hint = hints.get(key)
+            inner = [t for t in (hint, *typing.get_args(hint)) if dc.is_dataclass(t)]
+            deeper = _bad_field(inner[0], value, f"{prefix}{key}.") if inner else None
+            return deeper or f"{prefix}{key}"
+        except RuntimeError:
+            continue
+    return None
+
+
+def _first_line(e: Exception) -> str:
+    return str(e).strip().splitlines()[0]

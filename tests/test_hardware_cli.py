@@ -102,3 +102,20 @@ def test_a_hardware_config_file_is_read(tmp_path):
     loaded = load_hardware_config(str(config))
     assert (loaded.stale_status, loaded.contact_frames_fallback) == (1.0, "antipodal")
     assert loaded.torque_limits == [1, 2, 3, 4] and loaded.stale_command == 0.05
+
+
+@pytest.mark.parametrize("text, names", [
+    ("stale_status: 0.1\nstale_status: 0.2\n", ["stale_status", "twice"]),
+    ("hold_kp: fast\n", ["hold_kp"]),
+    ("torque_limits: 3\n", ["torque_limits"]),
+    ("- 1\n- 2\n", ["mapping"]),
+])
+def test_a_hardware_config_is_read_strictly(capfd, tmp_path, text, names):
+    """The same strict reader as the scenarios: a key given twice, a value of the wrong type, a
+    file that is not a mapping, each one line naming the file and what is wrong."""
+    config = tmp_path / "hw.yaml"
+    config.write_text(text)
+    code, _, err, _ = run(capfd, "hardware", "sim_cube", "--lcm-url", "memq://",
+                          "--hardware-config", str(config))
+    assert code == EXIT_USER_ERROR
+    assert_one_line(err, str(config), *names)

@@ -6,12 +6,11 @@ annotations`` here: yaml_load_typed reads the field types, which it would get as
 """
 
 import dataclasses as dc
-import math
 import typing
+from pathlib import Path
 
-from pydrake.common.yaml import yaml_load_typed
-
-from pinch_drake.output import UserError
+from pinch_drake.validation import (ScenarioError, finite_nonnegative, finite_positive, load_typed,
+                                    require)
 
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 CONTACT_FRAMES_FALLBACKS = ("hold", "antipodal")
@@ -57,29 +56,31 @@ class HardwareConfig:
     fake_hand_time_step: float = 0.001
     tactile_pose_period: float = 0.01
 
+    def validate(self) -> None:
+        """ScenarioError ``<field>: <what is valid>`` for the first field that cannot be used."""
+        for name in ("stale_status", "stale_command", "tip_force_limit", "torque_rate_limit",
+                     "stale_pose", "estop_repeat_period", "fake_hand_time_step",
+                     "tactile_pose_period"):
+            value = getattr(self, name)
+            require(finite_positive(value), name, f"must be > 0, got {value}")
+        for name in ("command_guard_time", "hold_kp", "hold_kd"):
+            value = getattr(self, name)
+            require(finite_nonnegative(value), name, f"must be >= 0, got {value}")
+        require(self.contact_frames_fallback in CONTACT_FRAMES_FALLBACKS,
+                "contact_frames_fallback", f"must be one of {', '.join(CONTACT_FRAMES_FALLBACKS)}, "
+                f"got '{self.contact_frames_fallback}'")
+        require(all(finite_positive(x) for x in self.torque_limits), "torque_limits",
+                f"must all be > 0 N m, got {self.torque_limits}")
+
 
 def load_hardware_config(path: str | None) -> HardwareConfig:
-    """The defaults, or the file's values over them; raises UserError naming the file and field."""
+    """The defaults, or the file's values over them (the strict YAML reader of
+    ``pinch_drake.validation``); raises ScenarioError naming the file and the field."""
     if path is None:
         return HardwareConfig()
+    config = load_typed(HardwareConfig, Path(path), defaults=HardwareConfig())
     try:
-        config = yaml_load_typed(schema=HardwareConfig, filename=path, defaults=HardwareConfig())
-    except RuntimeError as e:
-        raise UserError(f"{path}: {str(e).strip().splitlines()[0]}") from None
-    for name in ("stale_status", "stale_command", "tip_force_limit", "torque_rate_limit",
-                 "stale_pose", "estop_repeat_period", "fake_hand_time_step",
-                 "tactile_pose_period"):
-        value = getattr(config, name)
-        if not (math.isfinite(value) and value > 0):
-            raise UserError(f"{path}: {name}: must be > 0, got {value}")
-    for name in ("command_guard_time", "hold_kp", "hold_kd"):
-        value = getattr(config, name)
-        if not (math.isfinite(value) and value >= 0):
-            raise UserError(f"{path}: {name}: must be >= 0, got {value}")
-    if config.contact_frames_fallback not in CONTACT_FRAMES_FALLBACKS:
-        raise UserError(f"{path}: contact_frames_fallback: must be one of "
-                        f"{', '.join(CONTACT_FRAMES_FALLBACKS)}, got "
-                        f"'{config.contact_frames_fallback}'")
-    if not all(math.isfinite(x) and x > 0 for x in config.torque_limits):
-        raise UserError(f"{path}: torque_limits: must all be > 0 N m, got {config.torque_limits}")
+        config.validate()
+    except ScenarioError as e:
+        raise ScenarioError(f"{path}: {e}") from None
     return config
