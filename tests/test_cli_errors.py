@@ -231,3 +231,10 @@ def test_ctrl_c_during_simulate_ends_in_one_line_and_writes_nothing(tmp_path):
     assert process.returncode == EXIT_INTERRUPTED, stderr
     assert "Traceback" not in stderr and lines[-1].startswith("pinch-drake: interrupted"), stderr
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_a_data_set_too_small_to_split_is_one_line(capfd):
+    """One press cannot give a training and a validation split (was a ZeroDivisionError)."""
+    code = main(["tactile", "tune", "--samples", "1", "--trials", "1"])
+    err = capfd.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "at least 2" in err, err

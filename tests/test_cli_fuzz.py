@@ -32,6 +32,10 @@ FUZZ_CASES = int(os.environ.get("PINCH_DRAKE_FUZZ_CASES", "500"))
 CASE_TIMEOUT_S = 120
 BUNDLED = sorted(p.stem for p in diagram_path("sim_cube").parent.glob("*.yaml"))
 LEFT_OUT = {"--fifo-priority", "--cpu", "--meshcat", "--html", "--help", "--debug"}
+# Run lengths and the bus given to every command that has them when the case does not draw them, so that a
+# valid case runs for moments, not a scenario's own 30 s (the fuzz is of the input, not the run).
+ALWAYS = {"--duration": "0.02", "--settle": "0.02", "--trials": "1", "--samples": "3",
+          "--lcm-url": "memq://", "--wait": "0.2"}  # and no LCM traffic leaves the process
 
 
 def leaf_commands() -> dict[tuple, argparse.ArgumentParser]:
@@ -141,6 +145,8 @@ def case(draw, tmp):
         if set(flags) & LEFT_OUT or action.dest in ("help", "debug"):
             continue
         if flags and not draw(st.booleans()):
+            if flags[0] in ALWAYS:
+                argv += [flags[0], ALWAYS[flags[0]]]
             continue
         name = flags[0] if flags else action.dest
         values = draw(values_of(action, name, tmp, files, long_running))

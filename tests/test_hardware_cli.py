@@ -119,3 +119,11 @@ def test_a_hardware_config_is_read_strictly(capfd, tmp_path, text, names):
                           "--hardware-config", str(config))
     assert code == EXIT_USER_ERROR
     assert_one_line(err, str(config), *names)
+
+
+def test_hand_check_with_no_hand_says_so_in_one_line(capfd):
+    code, out, err, seconds = run(capfd, "hand-check", "--lcm-url", "memq://", "--wait", "0.2")
+    assert code == EXIT_FAILED
+    assert_one_line(err, "no status", "HAND_STATUS", "memq://")
+    assert "0 of 16 checks passed" in out  # the table and the verdict stay on stdout
+    assert seconds < 10.0

@@ -362,8 +362,14 @@ def cmd_hand_check(args) -> int:
     for r in results:
         print(f"  {'PASS' if r.passed else 'FAIL'} {r.name:20s} {r.detail}")
     failed = [r.name for r in results if not r.passed]
-    print(f"hand-check: {len(results) - len(failed)} of {len(results)} checks passed"
-          + (f"; failed: {', '.join(failed)}" if failed else ""))
+    verdict = (f"hand-check: {len(results) - len(failed)} of {len(results)} checks passed"
+               + (f"; failed: {', '.join(failed)}" if failed else ""))
+    print(verdict, flush=True)
+    if failed:  # the reason of a failed run is also the one line on stderr, as for every command
+        silent = all(r.detail.startswith("no status") for r in results)
+        print(f"pinch-drake: no status on {config.status_channel} ({lcm.get_lcm_url()}) within "
+              f"{args.wait:g} s: is the hand driver running there?" if silent
+              else f"pinch-drake: {verdict}", file=sys.stderr)
     if args.json:
         write_json(args.json, {"lcm_url": lcm.get_lcm_url(), "real_time_rate": args.real_time_rate,
                                "slack_s": args.slack, "passed": not failed,

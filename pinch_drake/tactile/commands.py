@@ -109,6 +109,7 @@ def cmd_train(args) -> int:
     config, trial = _net_config(args)
     _set_threads(args.threads)
     data = tactile_data.load(args.data)
+    data.check_splittable()
     if data.sensor != sensor:
         raise UserError(f"--data: {args.data} holds sensor {data.sensor}'s presses, not {sensor}'s")
     for option, path in (("--out", args.out), ("--plot", args.plot)):
@@ -196,6 +197,7 @@ def cmd_tune(args) -> int:
     else:
         _positive("--samples", args.samples, integer=True)
         data = tactile_data.collect(_sensor(args.sensor), args.samples, args.seed)
+    data.check_splittable()
     started = time.perf_counter()
     result = tune(data, args.trials, args.minutes_per_trial, args.seed,
                   progress=sys.stderr.isatty())

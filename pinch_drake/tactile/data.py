@@ -38,8 +38,15 @@ class TactileData:
     def ranges(self) -> PoseRanges:
         return PoseRanges.from_dict(self.config["ranges"])
 
+    def check_splittable(self) -> None:
+        """UserError unless the set has a press for training and one for validation."""
+        if len(self.poses) < 2:
+            raise UserError(f"a data set of {len(self.poses)} press(es) cannot be split into a "
+                            "training and a validation set: give at least 2 (--samples)")
+
     def split(self, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """Indices (train, validation), shuffled by ``seed``."""
+        self.check_splittable()
         order = np.random.default_rng(seed).permutation(len(self.poses))
         n_val = max(1, int(round(VAL_FRACTION * len(order))))
         return order[n_val:], order[:n_val]
