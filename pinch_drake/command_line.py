@@ -46,6 +46,27 @@ def positive_number(text: str) -> float:
     return _finite(text, lambda x: x > 0, "a finite number > 0")
 
 
+def seed(text: str) -> int:
+    """argparse type: a random seed, an integer in [0, 2**32) (what numpy's and Optuna's
+    generators accept)."""
+    return _integer(text, 0, 2**32 - 1, "a seed, an integer from 0 to 2**32 - 1")
+
+
+def process_count(text: str) -> int:
+    """argparse type: a number of CPU threads or worker processes, 1 to 1024."""
+    return _integer(text, 1, 1024, "a number of threads or processes from 1 to 1024")
+
+
+def _integer(text: str, low: int, high: int, what: str) -> int:
+    try:
+        x = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"needs {what}, got '{text}'") from None
+    if not low <= x <= high:
+        raise argparse.ArgumentTypeError(f"needs {what}, got {text}")
+    return x
+
+
 def _finite(text: str, ok, what: str) -> float:
     try:
         x = float(text)

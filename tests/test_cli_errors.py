@@ -98,6 +98,11 @@ def test_an_override_changes_the_run(tmp_path, capsys):
     (["experiment", "perturbation", "--recovery-timeout", "inf"], "--recovery-timeout"),
     (["experiment", "frame-error", "--errors-deg", "inf", "0"], "--errors-deg"),
     (["sweep", "diagrams/sweeps/quick.yaml", "--workers", "0"], "--workers"),
+    (["sweep", "diagrams/sweeps/quick.yaml", "--workers", "10000000000"], "--workers"),
+    (["tactile", "tune", "--samples", "3", "--threads", "10000000000"], "--threads"),
+    (["tactile", "tune", "--samples", "3", "--seed", "10000000000"], "--seed"),
+    (["tactile", "collect", "--sensor", "1", "--samples", "3", "--seed", "-1", "--out", "x"],
+     "--seed"),
 ])
 def test_non_finite_or_negative_numbers_are_refused_before_any_work(argv, option):
     started = time.perf_counter()

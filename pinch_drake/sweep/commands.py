@@ -8,7 +8,7 @@ import os
 import sys
 from pathlib import Path
 
-from pinch_drake.command_line import check_outputs
+from pinch_drake.command_line import check_outputs, process_count
 from pinch_drake.output import EXIT_FAILED, UserError, write_atomically, write_json
 
 MAX_RUNS = 100_000  # a spec beyond this is refused before it is expanded (--max-runs)
@@ -35,8 +35,6 @@ def cmd_sweep(args) -> int:
     from pinch_drake.sweep.runner import FolderLock
     from pinch_drake.sweep.spec import expand, load_spec, run_count
 
-    if args.workers is not None and args.workers < 1:
-        raise UserError(f"--workers: must be >= 1, got {args.workers}")
     if args.max_runs < 1:
         raise UserError(f"--max-runs: must be >= 1, got {args.max_runs}")
     check_outputs(args, plot=None)
@@ -105,7 +103,7 @@ def add_commands(sub) -> None:
                                      "(resumable; process pool or Dask)")
     p.add_argument("spec", help="a sweep spec YAML file (see diagrams/sweeps/)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N",
+    where.add_argument("--workers", type=process_count, metavar="N",
                        help="local worker processes (default: the number of CPUs)")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="run on the Dask cluster whose scheduler is at ADDRESS "

@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+from pinch_drake.command_line import seed, process_count
 from pinch_drake.output import UserError, cpu_name, write_atomically, write_json
 from pinch_drake.tactile.config import DEFAULT_TEST_SEED
 
@@ -231,7 +232,7 @@ def add_commands(subparsers) -> None:
     p.add_argument("--sensor", required=True, help="1 or 2")
     p.add_argument("--samples", type=int, default=5000)
     p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--rings", type=int, default=6, help="marker rings: 6 -> 127, 10 -> 331")
     _add_range_options(p)
     p.set_defaults(run=cmd_collect)
@@ -242,10 +243,10 @@ def add_commands(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="FILE", help="weights (.pt); a .json beside")
     p.add_argument("--config", default="default", help="default | paper (Table tbl:deepcnn)")
     p.add_argument("--params", metavar="FILE", help="a `tactile tune --json` result to apply")
-    p.add_argument("--seed", type=int, default=0, help="split and initialisation seed")
+    p.add_argument("--seed", type=seed, default=0, help="split and initialisation seed")
     p.add_argument("--max-minutes", type=float)
     p.add_argument("--max-epochs", type=int)
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+    p.add_argument("--threads", type=process_count, default=1, help="torch CPU threads (default 1)")
     p.add_argument("--plot", metavar="FILE", help="loss curves")
     p.set_defaults(run=cmd_train)
 
@@ -253,7 +254,7 @@ def add_commands(subparsers) -> None:
     p.add_argument("--sensor", required=True, help="1 or 2")
     p.add_argument("--weights", metavar="FILE", help="default: the shipped models/tactile ones")
     p.add_argument("--samples", type=int, default=500)
-    p.add_argument("--seed", type=int, default=DEFAULT_TEST_SEED)
+    p.add_argument("--seed", type=seed, default=DEFAULT_TEST_SEED)
     p.add_argument("--data", metavar="DIR", help="a collected set instead of rendering one")
     p.add_argument("--json", metavar="FILE")
     p.add_argument("--plot", metavar="FILE", help="Fig. fig5: loss and prediction vs truth")
@@ -265,7 +266,7 @@ def add_commands(subparsers) -> None:
     p.add_argument("--sensor", default="1", help="1 or 2 (when collecting)")
     p.add_argument("--data", metavar="DIR", help="default: collect --samples presses")
     p.add_argument("--samples", type=int, default=1500)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--seed", type=seed, default=0)
+    p.add_argument("--threads", type=process_count, default=1)
     p.add_argument("--json", metavar="FILE", help="the best trial and all trials")
     p.set_defaults(run=cmd_tune)
