@@ -19,6 +19,7 @@ SAMPLING_ALLOWANCE = 1.10
 HELD_OUT_SEED = 31337
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sensor", [1, 2])
 def test_shipped_weights_meet_the_papers_accuracy(sensor):
     model = load_model(sensor)
