@@ -7,6 +7,7 @@ import argparse
 import math
 
 from pinch_drake.output import check_output_path, plot_suffixes
+from pinch_drake.validation import MAX_SECONDS
 
 
 def add_scenario_argument(parser: argparse.ArgumentParser, default: str | None = None) -> None:
@@ -32,8 +33,8 @@ def load_scenario_argument(args):
 
 
 def positive_seconds(text: str) -> float:
-    """argparse type: a finite duration > 0 [s]."""
-    return _finite(text, lambda x: x > 0, "a finite duration > 0 s")
+    """argparse type: a duration > 0 and <= MAX_SECONDS [s]."""
+    return _finite(text, lambda x: 0 < x <= MAX_SECONDS, f"a duration > 0 s and <= {MAX_SECONDS:g} s")
 
 
 def nonnegative_number(text: str) -> float:

@@ -16,8 +16,9 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 
 from pinch_drake.hand import Hand, HandError, scenario_hand
 from pinch_drake.tactile.config import TactileConfig
-from pinch_drake.validation import (ScenarioError, all_finite, finite_nonnegative,  # noqa: F401
-                                    finite_positive, load_typed, parse_yaml_value, require)
+from pinch_drake.validation import (MAX_SECONDS, ScenarioError,  # noqa: F401
+                                    all_finite, finite_nonnegative, finite_positive, load_typed,
+                                    parse_yaml_value, require)
 from pinch_drake.resources import ResourceError, diagram_path, model_path
 
 OBJECT_SHAPES = ("cube", "trapezoid", "sphere", "ellipsoid", "cylinder")
@@ -327,7 +328,8 @@ class Scenario:
         self.contact.validate()
         self.initial.validate(hand)
         self.convergence.validate()
-        require(finite_positive(self.duration), "duration", f"must be > 0 s, got {self.duration}")
+        require(finite_positive(self.duration) and self.duration <= MAX_SECONDS, "duration",
+                f"must be > 0 s and <= {MAX_SECONDS:g} s, got {self.duration}")
         require(self.contact_frames in CONTACT_FRAME_SOURCES, "contact_frames",
                 f"'{self.contact_frames}' (choose from {', '.join(CONTACT_FRAME_SOURCES)})")
         self.tactile.validate()

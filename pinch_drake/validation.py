@@ -11,6 +11,9 @@ import yaml
 from pydrake.common.yaml import yaml_dump, yaml_load_typed
 
 
+MAX_SECONDS = 1e6  # 11.6 days: a longer duration (simulated or waited) is a typo, not a plan
+
+
 class ScenarioError(ValueError):
     """A scenario (or other config file) that cannot be run; the message names the file and the
     field, and says what would be valid."""

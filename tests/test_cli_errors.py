@@ -98,6 +98,10 @@ def test_an_override_changes_the_run(tmp_path, capsys):
     (["experiment", "perturbation", "--recovery-timeout", "inf"], "--recovery-timeout"),
     (["experiment", "frame-error", "--errors-deg", "inf", "0"], "--errors-deg"),
     (["sweep", "diagrams/sweeps/quick.yaml", "--workers", "0"], "--workers"),
+    (["simulate", "--duration", "1e308"], "--duration"),  # finite, but a run that never ends
+    (["hand-check", "--lcm-url", "memq://", "--wait", "1e308"], "--wait"),
+    (["fake-hand", "--lcm-url", "memq://", "--duration", "1e7"], "--duration"),
+    (["simulate", "--set", "duration=1e308"], "duration"),
     (["sweep", "diagrams/sweeps/quick.yaml", "--workers", "10000000000"], "--workers"),
     (["tactile", "tune", "--samples", "3", "--threads", "10000000000"], "--threads"),
     (["tactile", "tune", "--samples", "3", "--seed", "10000000000"], "--seed"),

@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from pinch_drake.command_line import (add_scenario_argument, check_outputs,
-                                      load_scenario_argument)
+                                      load_scenario_argument, positive_number, positive_seconds)
 from pinch_drake.output import EXIT_FAILED, UserError, write_json
 
 FIRST_STATUS_TIMEOUT = 10.0  # wall s the controller waits for the hand, at any real-time rate
@@ -22,9 +22,9 @@ def add_commands(sub) -> None:
     def common(p, what):
         add_scenario_argument(p)
         p.add_argument("--lcm-url", help="LCM URL (default: the hardware config's lcm_url)")
-        p.add_argument("--duration", type=float, default=10.0,
+        p.add_argument("--duration", type=positive_seconds, default=10.0,
                        help="seconds of hand (simulated) time to run (default 10)")
-        p.add_argument("--real-time-rate", type=float, default=1.0,
+        p.add_argument("--real-time-rate", type=positive_number, default=1.0,
                        help="hand seconds per wall second, the same on both sides (default 1; "
                             "below 1 where the machine cannot keep up, hardware/README.md)")
         p.add_argument("--hardware-config", metavar="FILE",
@@ -323,13 +323,13 @@ def add_hand_check(sub) -> None:
     p.add_argument("--lcm-url", help="LCM URL (default: the hardware config's lcm_url)")
     p.add_argument("--hardware-config", metavar="FILE",
                    help="YAML of HardwareConfig fields, the ones the hand was configured with")
-    p.add_argument("--real-time-rate", type=float, default=1.0,
+    p.add_argument("--real-time-rate", type=positive_number, default=1.0,
                    help="hand seconds per wall second, the hand's (default 1)")
-    p.add_argument("--period", type=float, default=0.001,
+    p.add_argument("--period", type=positive_seconds, default=0.001,
                    help="control period [s] (default 0.001: the wire's 1 kHz)")
-    p.add_argument("--slack", type=float, default=0.02,
+    p.add_argument("--slack", type=positive_seconds, default=0.02,
                    help="how much a reaction may be early or late [s of hand time] (default 0.02)")
-    p.add_argument("--wait", type=float, default=10.0,
+    p.add_argument("--wait", type=positive_seconds, default=10.0,
                    help="wall seconds to wait for the hand's first status (default 10)")
     p.add_argument("--json", metavar="FILE", help="write the results as JSON")
     p.set_defaults(run=cmd_hand_check)
