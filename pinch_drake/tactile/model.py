@@ -113,12 +113,23 @@ class PoseModel:
 
     @classmethod
     def load(cls, path: str) -> "PoseModel":
-        saved = torch.load(path, map_location="cpu", weights_only=True)
-        config = NetConfig(**saved["config"])
-        net = PoseNet(config)
-        net.load_state_dict(saved["state_dict"])
-        return cls(net, config, PoseRanges.from_dict(saved["ranges"]), int(saved["sensor"]),
-                   saved["reference"].numpy(), float(saved["ssim_threshold"]), saved["info"])
+        """The model saved at ``path``; ResourceError (one line naming the file and what a
+        valid one is) for a file that is not one: truncated, junk, another program's, or a
+        network whose weights do not fit its own config."""
+        try:
+            saved = torch.load(path, map_location="cpu", weights_only=True)
+            config = NetConfig(**saved["config"])
+            net = PoseNet(config)
+            net.load_state_dict(saved["state_dict"])
+            return cls(net, config, PoseRanges.from_dict(saved["ranges"]), int(saved["sensor"]),
+                       saved["reference"].numpy(), float(saved["ssim_threshold"]),
+                       saved["info"])
+        except Exception as e:  # noqa: BLE001 (torch.load raises anything from EOFError up)
+            reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+            raise ResourceError(
+                f"tactile weights {path}: not a pose-network file ({type(e).__name__}: "
+                f"{reason[:120]}); valid: a .pt written by `pinch-drake tactile train` or "
+                f"`tactile finetune`, e.g. models/tactile/sensor1.pt") from None
 
 
 def shipped_weights(sensor: int) -> Path:
@@ -149,5 +160,6 @@ def load_model(sensor: int, path: str | None = None) -> PoseModel:
                             f"`pinch-drake tactile train --sensor {sensor} --out {path}`)")
     model = PoseModel.load(str(path))
     if model.sensor != sensor:
-        raise ValueError(f"{path}: weights are for tactile sensor {model.sensor}, not {sensor}")
+        raise ResourceError(f"tactile weights {path}: they are for tactile sensor "
+                            f"{model.sensor}, not {sensor}; valid: sensor{sensor}*.pt")
     return model
