@@ -165,6 +165,8 @@ def build_closed_loop(rig: Rig, station_kind: str = "sim", meshcat: Meshcat | No
 
         frames = add_tactile_contact_frames(builder, station, rig)
         logged["measured_frames"] = frames
+        logged["tactile_estimate_held"] = builder.GetSubsystemByName(
+            "tactile_estimate_held").get_output_port()
     c = scenario.controller
     if any(c.frame_error_deg) or any(c.frame_noise_deg):
         error = builder.AddNamedSystem("frame_error", ContactFrameError(

@@ -152,7 +152,8 @@ def test_builder_gives_the_contact_frames_contract_in_a_running_diagram():
     from pinch_drake.station.sim import make_sim_station
     from pinch_drake.tactile.systems import add_tactile_contact_frames
 
-    scenario = load_scenario("sim_cube", ["tactile.estimator_period=0.05"])
+    scenario = load_scenario("sim_cube", ["tactile.estimator_period=0.05",  # wide: in range
+                                          "tactile.weights=[sensor1_wide.pt,sensor2_wide.pt]"])
     rig = resolve(scenario)
     builder = DiagramBuilder()
     station = make_sim_station(rig)
@@ -178,6 +179,7 @@ def test_builder_gives_the_contact_frames_contract_in_a_running_diagram():
         assert t_y @ HAND.finger_y[finger] > 0.9
         estimator = diagram.GetSubsystemByName(f"tactile_estimator{finger + 1}")
         estimator_context = estimator.GetMyContextFromRoot(context)
+        assert estimator.GetOutputPort("status").Eval(estimator_context)[0] == Status.OK
         assert estimator.GetOutputPort("contact").Eval(estimator_context)[0] == 1.0  # it touches
         assert estimator.GetOutputPort("e_ssim").Eval(estimator_context)[0] > 0.2
 

@@ -164,6 +164,21 @@ def frame_errors_deg(log: SimulationLog) -> list[dict] | None:
     return out
 
 
+def tactile_held_fraction(log: SimulationLog, since: float | None) -> list[float] | None:
+    """Per sensor, the fraction of the logged samples from ``since`` on (the switch to grasping
+    where the run has phases, else the estimators' first update) in which the estimator held
+    its pose instead of making one (no contact, out of range, bad frame: TactileEstimator's
+    ``estimate_held``). None without tactile estimators."""
+    if "tactile_estimate_held" not in log.signals:
+        return None
+    if since is None:
+        since = log.scenario.tactile.estimator_period
+    keep = np.flatnonzero(log.t >= since)
+    if keep.size == 0:
+        return [1.0, 1.0]
+    return log.signals["tactile_estimate_held"][:, keep].mean(axis=1).tolist()
+
+
 def settle_time(t: np.ndarray, met: np.ndarray) -> float | None:
     """The first time after which the criteria hold until the end of the run."""
     if not met[-1]:
@@ -202,6 +217,8 @@ def compute_metrics(log: SimulationLog) -> dict:
         "slip_speed_m_s": slip_speed(log),
         "failed_criteria": [name for name, ok in each.items() if not ok[-1]],
         "measured_frame_error_deg": frame_errors_deg(log),
+        "tactile_held_fraction": tactile_held_fraction(
+            log, phases["phase_switch_time_s"] if phases else None),
         **phases,
     }
 

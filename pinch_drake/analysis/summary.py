@@ -23,7 +23,8 @@ def simulation_summary(m: dict) -> str:
         f"  beta residuals         psi {m['beta_residual_deg']['psi']:.3f} deg, "
         f"phi {m['beta_residual_deg']['phi']:.3f} deg",
         f"  slip at the contacts   {m['slip_speed_m_s'][0]:.1e} m/s, {m['slip_speed_m_s'][1]:.1e} m/s",
-    ] + _phase_lines(m) + _frame_error_lines(m["measured_frame_error_deg"]) + (
+    ] + _phase_lines(m) + _frame_error_lines(m["measured_frame_error_deg"])
+      + _held_lines(m.get("tactile_held_fraction")) + (
         [f"  not met                {', '.join(m['failed_criteria'])}"]
         if m["failed_criteria"] else []))
 
@@ -45,3 +46,17 @@ def _frame_error_lines(errors) -> list[str]:
     return [f"  measured frames off    {errors[0]['final']:.2f} deg, {errors[1]['final']:.2f} deg "
             f"at the end (max {errors[0]['max']:.2f}, {errors[1]['max']:.2f}; mean "
             f"{errors[0]['mean']:.2f}, {errors[1]['mean']:.2f})"]
+
+
+HELD_WARNING = 0.05  # issue 13: more than this and the verdict says nothing about the estimate
+
+
+def _held_lines(held) -> list[str]:
+    if held is None:
+        return []
+    line = (f"  tactile estimate held  {100 * held[0]:.1f} %, {100 * held[1]:.1f} % of the "
+            f"run (no contact, out of range or bad frame)")
+    if max(held) > HELD_WARNING:
+        line += (f"; WARNING: over {100 * HELD_WARNING:.0f} %, the controller ran on held "
+                 f"poses, not tactile estimates")
+    return [line]

@@ -32,3 +32,79 @@ def error_rate(e_contact: np.ndarray, e_free: np.ndarray, threshold: float) -> f
     """Fraction of frames on the wrong side of the threshold."""
     wrong = np.sum(e_contact <= threshold) + np.sum(e_free > threshold)
     return float(wrong / (len(e_contact) + len(e_free)))
+
+
+# --- contact detection calibrated on the sensor's own start-up frames (issue 13, item 3) -------
+
+DETECTOR_SIZE = (60, 34)  # (width, height) the camera frame is area-averaged to
+STARTUP_FRAMES = 10  # 0.33 s of a 30 Hz camera with the hand open, before closing
+THRESHOLD_SIGMAS = 8.0
+THRESHOLD_MARGIN = 1.05  # and at least this x the largest start-up statistic
+
+
+def _detector_image(frame: np.ndarray) -> np.ndarray:
+    """A camera frame (any size >= 60 x 34, grey or BGR) cropped to 16:9 and area-averaged to
+    DETECTOR_SIZE, float32: each cell averages (width / 60)^2 pixels, so camera noise drops by
+    that factor while a marker's move still changes the cells it crosses."""
+    import cv2
+
+    if frame.ndim == 3:
+        frame = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+    width, height = DETECTOR_SIZE
+    k = min(frame.shape[1] / width, frame.shape[0] / height)
+    h, w = int(round(k * height)), int(round(k * width))
+    top, left = (frame.shape[0] - h) // 2, (frame.shape[1] - w) // 2
+    crop = frame[top:top + h, left:left + w]
+    return cv2.resize(crop, DETECTOR_SIZE, interpolation=cv2.INTER_AREA).astype(np.float32)
+
+
+class ContactDetector:
+    """Contact from the camera frame's change against the sensor's own no-contact frames.
+
+    The paper thresholds e_SSIM against a fixed reference; a fixed threshold is tied to one
+    noise level and lighting (issue 13: noise sigma 8/255 flagged every no-contact frame). Here
+    ``calibrate`` takes frames the sensor sees at start-up, with nothing touching (the hand open,
+    a few hundred ms before closing), and sets
+
+    - the reference: their mean, area-averaged to 60 x 34 cells (``_detector_image``);
+    - the statistic: d(I) = RMS over cells of (cells(I) - reference), in grey levels;
+    - the threshold: max(mean + 8 std, 1.05 max) of the start-up frames' own d, each taken
+      against the mean of the others (leave-one-out, so a frame is not compared with itself).
+
+    Measured (benchmarks/bench_tactile_shift.py, docs/tactile_robustness.md): no-contact d is
+    about 0.5 grey levels clean and 1.0 at noise sigma 8; a 0.2 mm press gives at least 1.1 and
+    1.4. The raw frame is used, not the processed one: the processing's adaptive threshold turns
+    camera noise into flickering binary pixels that bury a light press.
+    """
+
+    def __init__(self, reference: np.ndarray, threshold: float, startup: dict | None = None):
+        self.reference, self.threshold = reference.astype(np.float32), float(threshold)
+        self.startup = startup or {}
+
+    @classmethod
+    def calibrate(cls, frames) -> "ContactDetector":
+        """From >= 3 no-contact camera frames (uint8, grey or BGR, one size)."""
+        cells = np.stack([_detector_image(f) for f in frames])
+        n = len(cells)
+        if n < 3:
+            raise ValueError(f"contact calibration: needs at least 3 start-up frames, got {n}")
+        total = cells.sum(axis=0)
+        d = np.array([np.sqrt(np.mean((c - (total - c) / (n - 1)) ** 2)) for c in cells])
+        threshold = max(d.mean() + THRESHOLD_SIGMAS * d.std(), THRESHOLD_MARGIN * d.max())
+        return cls(total / n, threshold, {"frames": n, "mean": float(d.mean()),
+                                          "std": float(d.std()), "max": float(d.max())})
+
+    def statistic(self, frame: np.ndarray) -> float:
+        """d(I) [grey levels]."""
+        cells = _detector_image(frame)
+        if cells.shape != self.reference.shape:
+            raise ValueError(f"contact detector: frame cells {cells.shape} and reference "
+                             f"{self.reference.shape} differ")
+        return float(np.sqrt(np.mean((cells - self.reference) ** 2)))
+
+    def touching(self, frame: np.ndarray) -> bool:
+        return self.statistic(frame) > self.threshold
+
+    def to_dict(self) -> dict:
+        return {"threshold": self.threshold, "startup": self.startup,
+                "reference_size": list(DETECTOR_SIZE)}

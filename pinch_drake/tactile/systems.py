@@ -20,7 +20,7 @@ from pinch_drake.hand import Hand
 from pinch_drake.rig import Rig
 from pinch_drake.convex import Sphere
 from pinch_drake.station import Station
-from pinch_drake.tactile.contact import e_ssim
+from pinch_drake.tactile.contact import STARTUP_FRAMES, ContactDetector, e_ssim
 from pinch_drake.tactile.geometry import ContactGeometry
 from pinch_drake.tactile.model import PoseModel, load_model
 from pinch_drake.tactile.pose import normal_from_pose, pose_from_normal
@@ -105,6 +105,14 @@ class TactileSensor(LeafSystem):
         return ContactGeometry.from_pose(z, roll, pitch, curvature=self._curvature,
                                          tangential_force=on_gel if z > 0 else np.zeros(3))
 
+    def startup_frames(self, count: int = STARTUP_FRAMES) -> list[np.ndarray]:
+        """The ``count`` frames the camera gives before the run, nothing touching (the hand
+        open, a few hundred ms before closing), with their own camera noise (seeded by seed,
+        sensor id and -1 - k: not any frame of the run)."""
+        return [self.renderer.reference(np.random.default_rng([self._seed, self.sensor_id,
+                                                                2 ** 31 - 1 - k]))
+                for k in range(count)]
+
     def _update(self, context, state) -> None:
         frame_number = int(round(context.get_time() / self._period))
         rng = np.random.default_rng([self._seed, self.sensor_id, frame_number])
@@ -122,8 +130,8 @@ class Status:
     NAMES = ("ok", "no contact", "out of range", "blank or saturated frame", "non-finite output")
 
 
-# Discrete state layout.
-_Z, _ROLL, _PITCH, _E_SSIM, _CONTACT, _STATUS = range(6)
+# Discrete state layout: _ESTIMATED is 1 once an update has made a pose (status OK).
+_Z, _ROLL, _PITCH, _E_SSIM, _CONTACT, _STATUS, _ESTIMATED = range(7)
 
 
 class TactileEstimator(LeafSystem):
@@ -135,22 +143,28 @@ class TactileEstimator(LeafSystem):
     (e_SSIM) and, on contact, passed through the pose network. Outputs:
     ``contact_frame`` [t_x; t_y] (6) of finger ``finger`` in the hand frame, from the held pose
     and the current tip kinematics (t_y from the finger's base y axis, contact_frames.py);
-    ``pose`` [z, roll, pitch]; ``e_ssim``; ``contact`` (1 when e_SSIM > the model's threshold
-    and the predicted z > 0); ``status`` (a Status code) and ``estimate_held`` (1 when the last
-    update kept the previous pose: no contact, a pose outside the trained ranges, a blank or
-    saturated frame, or a non-finite network output). A frame of the wrong size or dtype raises
-    ValueError.
+    ``pose`` [z, roll, pitch]; ``e_ssim`` (against the model's reference: the paper's
+    statistic, logged); ``contact`` (1 when the frame shows contact and the predicted z > 0, and
+    only once the estimator has made a pose: the initial zero pose is not an estimate, so the
+    grasp does not switch to torque mode, or stay in it, on a frame the network could not
+    place); ``status`` (a Status code) and ``estimate_held`` (1 when the last update kept the
+    previous pose: no contact, a pose outside the trained ranges, a blank or saturated frame,
+    or a non-finite network output). A frame of the wrong size or dtype raises ValueError.
+
+    Contact is ``detector``'s test (contact.ContactDetector, calibrated on the sensor's own
+    start-up frames) when given, else e_SSIM > the model's fixed threshold.
     """
 
     def __init__(self, hand: Hand, finger: int, model: PoseModel, period: float,
-                 range_margin: float):
+                 range_margin: float, detector: ContactDetector | None = None):
         super().__init__()
         self.finger, self.model, self._margin = finger, model, range_margin
+        self.detector = detector
         self._y_ref = hand.finger_y[finger]
         self._kinematics = _TipKinematics(hand, finger)
         self._image = self.DeclareAbstractInputPort("image", AbstractValue.Make(model.reference))
         self._state = self.DeclareVectorInputPort("finger_state", 2 * hand.num_joints)
-        initial = np.zeros(6)
+        initial = np.zeros(7)
         initial[_STATUS] = Status.NO_CONTACT
         self._estimate = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
@@ -159,7 +173,7 @@ class TactileEstimator(LeafSystem):
                                      held | {self._state.ticket()})
         for name, size, calc in (("pose", 3, lambda e: e[_Z:_PITCH + 1]),
                                  ("e_ssim", 1, lambda e: e[_E_SSIM:_E_SSIM + 1]),
-                                 ("contact", 1, lambda e: e[_CONTACT:_CONTACT + 1]),
+                                 ("contact", 1, lambda e: [e[_CONTACT] * e[_ESTIMATED]]),
                                  ("status", 1, lambda e: e[_STATUS:_STATUS + 1]),
                                  ("estimate_held", 1,
                                   lambda e: [float(e[_STATUS] != Status.OK)])):
@@ -168,7 +182,8 @@ class TactileEstimator(LeafSystem):
                     calc(context.get_discrete_state(self._estimate).value())), held)
 
     def estimate(self, frame: np.ndarray, previous: np.ndarray) -> np.ndarray:
-        """The next state [z, roll, pitch, e_ssim, contact, status] from a camera frame."""
+        """The next state [z, roll, pitch, e_ssim, contact, status, estimated] from a camera
+        frame."""
         check_frame(frame)
         new = previous.copy()
         if frame.std() < 1.0 or (frame >= 250).mean() > 0.5:
@@ -176,7 +191,9 @@ class TactileEstimator(LeafSystem):
             return new
         image = process_frame(frame)
         new[_E_SSIM] = e_ssim(image, self.model.reference)
-        if not new[_E_SSIM] > self.model.ssim_threshold:
+        touching = (self.detector.touching(frame) if self.detector is not None
+                    else new[_E_SSIM] > self.model.ssim_threshold)
+        if not touching:
             new[_CONTACT], new[_STATUS] = 0.0, Status.NO_CONTACT
             return new
         pose = self.model.predict(image)
@@ -186,6 +203,7 @@ class TactileEstimator(LeafSystem):
             new[_CONTACT], new[_STATUS] = float(pose[0] > 0.0), Status.OUT_OF_RANGE
         else:
             new[_Z:_PITCH + 1], new[_CONTACT], new[_STATUS] = pose, 1.0, Status.OK
+            new[_ESTIMATED] = 1.0
         return new
 
     def _update(self, context, discrete_state) -> None:
@@ -205,11 +223,14 @@ def add_tactile_contact_frames(builder: DiagramBuilder, station: Station, rig: R
     """Adds both fingertips' TactileSensor (reading the sim station's cheat ports) and
     TactileEstimator for the rig's hand and ``scenario.tactile``, named ``tactile_sensor<i>`` /
     ``tactile_estimator<i>``; returns the 12-vector [t_x1, t_y1, t_x2, t_y2] port, the contract
-    of ``contact_truth.contact_frames``."""
+    of ``contact_truth.contact_frames``. Each estimator's contact detector is calibrated on its
+    sensor's start-up frames (TactileSensor.startup_frames); a Multiplexer
+    ``tactile_estimate_held`` gives both estimators' ``estimate_held`` [finger 1, finger 2]."""
     config, hand = rig.scenario.tactile, rig.hand
     shape = rig.object_model.shape
     object_radius = shape.R if isinstance(shape, Sphere) else None
     mux = builder.AddNamedSystem("tactile_contact_frames", Multiplexer([6, 6]))
+    held = builder.AddNamedSystem("tactile_estimate_held", Multiplexer(2))
     for finger in range(2):
         sensor_id = finger + 1
         model = load_model(sensor_id, config.weights[finger] if config.weights else None)
@@ -219,7 +240,8 @@ def add_tactile_contact_frames(builder: DiagramBuilder, station: Station, rig: R
             hand, finger, config.camera_period, config.gel_modulus, config.seed, render,
             object_radius))
         estimator = builder.AddNamedSystem(f"tactile_estimator{sensor_id}", TactileEstimator(
-            hand, finger, model, config.estimator_period, config.range_margin))
+            hand, finger, model, config.estimator_period, config.range_margin,
+            ContactDetector.calibrate(sensor.startup_frames())))
         for name in ("contact_frames", "contact_forces", "signed_distance"):
             builder.Connect(station.port(f"contact_truth.{name}"), sensor.GetInputPort(name))
         for system in (sensor, estimator):
@@ -227,4 +249,5 @@ def add_tactile_contact_frames(builder: DiagramBuilder, station: Station, rig: R
                             system.GetInputPort("finger_state"))
         builder.Connect(sensor.GetOutputPort("image"), estimator.GetInputPort("image"))
         builder.Connect(estimator.GetOutputPort("contact_frame"), mux.get_input_port(finger))
+        builder.Connect(estimator.GetOutputPort("estimate_held"), held.get_input_port(finger))
     return mux.get_output_port()
