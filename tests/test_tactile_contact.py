@@ -94,3 +94,39 @@ def test_held_fraction_counts_from_the_switch_and_warns():
     assert "WARNING" in _held_lines(fraction)[0]
     assert "WARNING" not in _held_lines([0.0, 0.01])[0]
     assert tactile_held_fraction(types.SimpleNamespace(signals={}), None) is None
+
+
+def test_tactile_node_calibrates_on_its_first_frames(tmp_path):
+    """The hardware path: a video of the sensor (start-up frames, then a 0.2 mm press) through
+    the tactile node; the calibration it writes flags the press and not the start-up frames."""
+    import cv2
+
+    from pinch_drake.hardware.tactile_node import open_camera, publish_frames
+
+    rng = np.random.default_rng(4)
+    frames = [RENDERER.reference(rng) for _ in range(STARTUP_FRAMES + 3)]
+    frames.append(RENDERER.render(0.2e-3, 0.05, -0.03, rng))
+    path = tmp_path / "camera.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"FFV1"), 30, (480, 270), False)
+    for f in frames:
+        writer.write(f)
+    writer.release()
+    out = tmp_path / "calibration.npz"
+    got = []
+    count = publish_frames(open_camera(str(path)), 2, lambda m: None,
+                           calibrated=lambda d: (d.save(str(out)), got.append(d)),
+                           calibration_frames=STARTUP_FRAMES)
+    assert count == len(frames) and len(got) == 1
+    detector = ContactDetector.load(str(out))
+    assert detector.threshold == pytest.approx(got[0].threshold)
+    flags = [detector.touching(f) for f in frames]
+    assert flags == [False] * (STARTUP_FRAMES + 3) + [True]
+
+
+def test_a_foreign_calibration_file_is_one_clear_error(tmp_path):
+    from pinch_drake.resources import ResourceError
+
+    path = tmp_path / "junk.npz"
+    path.write_bytes(b"not a calibration")
+    with pytest.raises(ResourceError, match="junk.npz: not one"):
+        ContactDetector.load(str(path))

@@ -47,6 +47,8 @@ def add_commands(sub) -> None:
     node.add_argument("--lcm-url", help="LCM URL (default: the hardware config's lcm_url)")
     node.add_argument("--hardware-config", metavar="FILE")
     node.add_argument("--frames", type=int, help="stop after this many frames")
+    node.add_argument("--calibration", metavar="FILE", help="calibrate contact detection on "
+                      "the first 10 frames (start with nothing touching); write it to FILE.npz")
     node.set_defaults(run=cmd_tactile_node)
     estop = sub.add_parser("estop", help="publish an e-stop (or its release) on the hand's bus")
     estop.add_argument("--release", action="store_true",

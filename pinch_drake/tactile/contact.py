@@ -108,3 +108,28 @@ class ContactDetector:
     def to_dict(self) -> dict:
         return {"threshold": self.threshold, "startup": self.startup,
                 "reference_size": list(DETECTOR_SIZE)}
+
+    def save(self, path: str) -> None:
+        """An .npz of the reference cells, the threshold and the start-up figures (JSON)."""
+        import json
+
+        np.savez(path, reference=self.reference, threshold=self.threshold,
+                 startup=json.dumps(self.startup))
+
+    @classmethod
+    def load(cls, path: str) -> "ContactDetector":
+        import json
+
+        from pinch_drake.resources import ResourceError
+
+        try:
+            with np.load(path) as f:
+                detector = cls(f["reference"], float(f["threshold"]), json.loads(str(f["startup"])))
+        except Exception as e:  # noqa: BLE001 (np.load raises anything for a foreign file)
+            raise ResourceError(f"contact calibration {path}: not one ({type(e).__name__}); "
+                                f"valid: an .npz written by `pinch-drake tactile-node "
+                                f"--calibration FILE`") from None
+        if detector.reference.shape != DETECTOR_SIZE[::-1]:
+            raise ResourceError(f"contact calibration {path}: reference cells "
+                                f"{detector.reference.shape}, expected {DETECTOR_SIZE[::-1]}")
+        return detector
