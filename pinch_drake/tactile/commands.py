@@ -1,4 +1,4 @@
-"""`pinch-drake tactile collect | train | evaluate | tune`."""
+"""`pinch-drake tactile collect | train | evaluate | tune | import | finetune`."""
 
 from __future__ import annotations
 
@@ -137,6 +137,64 @@ def cmd_train(args) -> int:
     return 0
 
 
+def cmd_import(args) -> int:
+    from pinch_drake.tactile.data import save
+    from pinch_drake.tactile.real import import_folder
+
+    sensor = _sensor(args.sensor)
+    data = import_folder(args.dir, sensor, args.labels)
+    data.config["command"] = _command_line("import", args, ("sensor", "labels", "out")) \
+        .replace("tactile import", f"tactile import {shlex.quote(args.dir)}")
+    save(data, args.out)
+    r = data.config["ranges"]
+    print(f"sensor {sensor}: imported {len(data.poses)} labelled presses + "
+          f"{len(data.free_images)} no-contact frames from {args.dir} into {args.out}; "
+          f"z {r['z_mm'][0]:.2f}..{r['z_mm'][1]:.2f} mm, roll {r['roll_deg'][0]:.1f}.."
+          f"{r['roll_deg'][1]:.1f} deg, pitch {r['pitch_deg'][0]:.1f}..{r['pitch_deg'][1]:.1f} deg")
+    return 0
+
+
+def cmd_finetune(args) -> int:
+    from pinch_drake.tactile import data as tactile_data
+    from pinch_drake.tactile.model import load_model
+    from pinch_drake.tactile.train import train
+
+    sensor = _sensor(args.sensor)
+    for name in ("max_minutes", "max_epochs", "learning_rate"):
+        _positive("--" + name.replace("_", "-"), getattr(args, name),
+                  integer=name == "max_epochs")
+    _set_threads(args.threads)
+    start = load_model(sensor, args.weights)
+    data = tactile_data.load(args.data)
+    if data.sensor != sensor:
+        raise UserError(f"--data: {args.data} holds sensor {data.sensor}'s presses, not {sensor}'s")
+    if not Path(args.out).parent.is_dir():
+        raise UserError(f"--out: folder {Path(args.out).parent} does not exist")
+    config = dc.replace(start.config, learning_rate=args.learning_rate,
+                        max_epochs=args.max_epochs, max_minutes=args.max_minutes)
+    model, history = train(data, config, args.seed, progress=sys.stderr.isatty(), start=start)
+    model.info = {
+        "command": _command_line("finetune", args, ("sensor", "data", "weights", "out", "seed",
+                                                    "learning_rate", "max_minutes", "max_epochs",
+                                                    "threads")),
+        "finetuned_from": str(args.weights or f"models/tactile/sensor{sensor}.pt"),
+        "start_info": {k: start.info.get(k) for k in ("command", "data")},
+        "seed": args.seed, "net": dc.asdict(model.config), "data": data.config,
+        "data_dir": str(args.data), "threads": args.threads, "cpu": cpu_name(),
+        "train_time_s": history.wall_time_s, "epochs": len(history.val_loss),
+        "best_epoch": history.best_epoch, "stopped": history.stopped,
+        "history": {"train_loss": history.train_loss, "val_loss": history.val_loss},
+        "ssim_threshold": model.ssim_threshold,
+    }
+    write_atomically(args.out, model.save)
+    write_json(str(Path(args.out).with_suffix(".json")), model.info)
+    print(f"sensor {sensor}: fine-tuned {len(history.val_loss)} epochs on {len(data.poses)} "
+          f"presses in {history.wall_time_s / 60:.1f} min on {args.threads} thread(s) "
+          f"({history.stopped}); best validation MSE {min(history.val_loss):.3e} at epoch "
+          f"{history.best_epoch + 1}; wrote {args.out}")
+    return 0
+
+
 def _plot_loss(path: str, history: dict, sensor: int) -> None:
     import matplotlib
 
@@ -168,7 +226,7 @@ def cmd_evaluate(args) -> int:
         if args.seed == trained_on.get("seed"):
             raise UserError(f"--seed: {args.seed} generated this model's training data; "
                             f"pick a held-out seed")
-        render = RenderConfig(**trained_on["render"]) if "render" in trained_on else RenderConfig()
+        render = RenderConfig(**(trained_on.get("render") or {}))
         data = tactile_data.collect(sensor, args.samples, args.seed, model.ranges, render,
                                     progress=sys.stderr.isatty())
     try:
@@ -256,6 +314,26 @@ def add_commands(subparsers) -> None:
     p.add_argument("--json", metavar="FILE")
     p.add_argument("--plot", metavar="FILE", help="Fig. fig5: loss and prediction vs truth")
     p.set_defaults(run=cmd_evaluate)
+
+    p = sub.add_parser("import", help="a folder of real sensor frames + labels.csv -> a data set")
+    p.add_argument("dir", metavar="DIR", help="PNG/JPEG frames and a CSV "
+                   "file,z_mm,roll_deg,pitch_deg (empty pose: no contact)")
+    p.add_argument("--sensor", required=True, help="1 or 2")
+    p.add_argument("--labels", metavar="CSV", help="default: DIR/labels.csv")
+    p.add_argument("--out", required=True, metavar="DIR", help="the data set (as collect's)")
+    p.set_defaults(run=cmd_import)
+
+    p = sub.add_parser("finetune", help="continue training a sensor's network on new presses")
+    p.add_argument("--sensor", required=True, help="1 or 2")
+    p.add_argument("--data", required=True, metavar="DIR", help="a collected or imported set")
+    p.add_argument("--weights", metavar="FILE", help="start from (default: the shipped ones)")
+    p.add_argument("--out", required=True, metavar="FILE", help="weights (.pt); a .json beside")
+    p.add_argument("--seed", type=int, default=0, help="split seed")
+    p.add_argument("--learning-rate", type=float, default=1e-3)
+    p.add_argument("--max-epochs", type=int, default=40)
+    p.add_argument("--max-minutes", type=float, default=5.0)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+    p.set_defaults(run=cmd_finetune)
 
     p = sub.add_parser("tune", help="Bayesian (TPE) search over the network's hyperparameters")
     p.add_argument("--trials", type=int, default=8)

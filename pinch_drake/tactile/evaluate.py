@@ -44,9 +44,12 @@ def evaluate(model: PoseModel, data: TactileData) -> tuple[dict, np.ndarray]:
     predicted = np.concatenate([model.predict(data.images[k:k + 256])
                                 for k in range(0, len(data.images), 256)])
     mae = np.abs(predicted - data.poses).mean(axis=0)
-    renderer = TacTipRenderer(data.sensor, RenderConfig(**data.config["render"]))
-    rng = np.random.default_rng([data.config["seed"], data.sensor, 1])
-    frames = [renderer.render(*pose, rng) for pose in data.poses[:LATENCY_FRAMES]]
+    if data.config.get("render") is not None:
+        renderer = TacTipRenderer(data.sensor, RenderConfig(**data.config["render"]))
+        rng = np.random.default_rng([data.config["seed"], data.sensor, 1])
+        frames = [renderer.render(*pose, rng) for pose in data.poses[:LATENCY_FRAMES]]
+    else:  # imported frames (real.py): only their processed images are kept
+        frames = list(data.images[:LATENCY_FRAMES])
     e_contact = np.array([e_ssim(image, model.reference) for image in data.images])
     e_free = np.array([e_ssim(image, model.reference) for image in data.free_images])
     figures = {

@@ -234,8 +234,7 @@ def add_tactile_contact_frames(builder: DiagramBuilder, station: Station, rig: R
     for finger in range(2):
         sensor_id = finger + 1
         model = load_model(sensor_id, config.weights[finger] if config.weights else None)
-        render = RenderConfig(**model.info["data"]["render"]) if "data" in model.info \
-            else RenderConfig()
+        render = RenderConfig(**(model.info.get("data") or {}).get("render") or {})
         sensor = builder.AddNamedSystem(f"tactile_sensor{sensor_id}", TactileSensor(
             hand, finger, config.camera_period, config.gel_modulus, config.seed, render,
             object_radius))

@@ -15,6 +15,8 @@ from pinch_drake.tactile.data import TactileData
 from pinch_drake.tactile.model import NetConfig, PoseModel, PoseNet, to_input
 
 CALIBRATION_FRAMES = 300  # contact frames used to place the e_SSIM threshold
+# NetConfig fields that fine-tuning takes from the given config (the rest: the start model's).
+TRAINING_FIELDS = ("batch_size", "learning_rate", "max_epochs", "patience", "max_minutes")
 
 
 @dc.dataclass
@@ -49,21 +51,29 @@ def ssim_threshold(data: TactileData, indices: np.ndarray) -> float:
 
 
 def train(data: TactileData, config: NetConfig, seed: int = 0, progress: bool = False,
-          report=None) -> tuple[PoseModel, History]:
+          report=None, start: PoseModel | None = None) -> tuple[PoseModel, History]:
     """Trains on ``data``'s training split (split and initialised by ``seed``).
 
     ``report(epoch, val_loss)`` is called after each epoch (Optuna's pruning hook); it may raise.
+    ``start``: fine-tune that model (its architecture, weights and pose ranges; ``config``
+    gives the training settings) instead of a new network on the data's ranges. The result's
+    reference frame and e_SSIM threshold are always the data's sensor's.
     """
     from tqdm import tqdm
 
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     train_idx, val_idx = data.split(seed)
-    ranges = data.ranges
+    ranges = data.ranges if start is None else start.ranges
     x_train, x_val = to_input(data.images[train_idx]), to_input(data.images[val_idx])
     y = torch.from_numpy(ranges.scale(data.poses)).float()
     y_train, y_val = y[train_idx], y[val_idx]
-    net = PoseNet(config)
+    if start is None:
+        net = PoseNet(config)
+    else:
+        net = PoseNet(start.config)
+        net.load_state_dict(start.net.state_dict())
+        config = dc.replace(start.config, **{k: getattr(config, k) for k in TRAINING_FIELDS})
     optimizer = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
     plateau = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5,
                                                          patience=max(1, config.patience // 3))
