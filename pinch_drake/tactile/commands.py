@@ -64,11 +64,24 @@ def cmd_collect(args) -> int:
     _positive("--samples", args.samples, integer=True)
     _positive("--rings", args.rings, integer=True)
     ranges = _ranges(args)
-    data = collect(sensor, args.samples, args.seed, ranges, RenderConfig(rings=args.rings),
-                   progress=sys.stderr.isatty())
+    render = RenderConfig(rings=args.rings)
+    if args.render == "kinematic":
+        from pinch_drake.tactile.render import KINEMATIC
+
+        render = RenderConfig(rings=args.rings, **KINEMATIC)
+    elif args.render != "gel":
+        raise UserError(f"--render: gel or kinematic, got {args.render!r}")
+    augment = None
+    if args.augment:
+        from pinch_drake.tactile.augment import Randomiser
+
+        augment = Randomiser()
+    data = collect(sensor, args.samples, args.seed, ranges, render,
+                   progress=sys.stderr.isatty(), augment=augment)
     data.config["command"] = _command_line(
-        "collect", args, ("sensor", "samples", "seed", "out", "rings", "z_min_mm", "z_range_mm",
-                          "roll_range_deg", "pitch_range_deg"))
+        "collect", args, ("sensor", "samples", "seed", "out", "rings", "render", "z_min_mm",
+                          "z_range_mm", "roll_range_deg", "pitch_range_deg")) \
+        + (" --augment" if args.augment else "")
     save(data, args.out)
     r = ranges.to_dict()
     print(f"sensor {sensor}: {args.samples} labelled presses + {len(data.free_images)} no-contact "
@@ -289,6 +302,11 @@ def add_commands(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--rings", type=int, default=6, help="marker rings: 6 -> 127, 10 -> 331")
+    p.add_argument("--render", default="gel", help="gel (default) | kinematic (the shipped "
+                   "networks' renderer)")
+    p.add_argument("--augment", action="store_true", help="domain randomisation of each "
+                   "press's frame (tactile/augment.py Randomiser: shift, roll, zoom, pin size, "
+                   "blur, brightness, contrast, noise)")
     _add_range_options(p)
     p.set_defaults(run=cmd_collect)
 

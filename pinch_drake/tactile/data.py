@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from pinch_drake.output import UserError, write_atomically, write_json
+from pinch_drake.tactile.augment import Randomiser
 from pinch_drake.tactile.pose import PoseRanges
 from pinch_drake.tactile.process import process_frame
 from pinch_drake.tactile.render import RenderConfig, TacTipRenderer
@@ -46,20 +47,30 @@ class TactileData:
 
 
 def collect(sensor: int, samples: int, seed: int, ranges: PoseRanges = PoseRanges(),
-            render: RenderConfig = RenderConfig(), progress: bool = False) -> TactileData:
-    """Renders and processes ``samples`` random labelled presses of sensor ``sensor``."""
+            render: RenderConfig = RenderConfig(), progress: bool = False,
+            augment: Randomiser | None = None) -> TactileData:
+    """Renders and processes ``samples`` random labelled presses of sensor ``sensor``.
+
+    ``augment``: domain randomisation (augment.Randomiser) of each press's raw frame before
+    processing, drawn from its own stream (seed, sensor, 3), so the poses and the camera noise
+    are those of the same collection without it. The reference and no-contact frames are not
+    altered."""
     from tqdm import tqdm
 
     renderer = TacTipRenderer(sensor, render)
     rng = np.random.default_rng([seed, sensor])
+    draw = np.random.default_rng([seed, sensor, 3])
     poses = ranges.sample(rng, samples)
     reference = process_frame(renderer.reference(rng))
     images = np.empty((samples,) + reference.shape, np.uint8)
     for k in tqdm(range(samples), desc=f"sensor {sensor}", disable=not progress, unit="frame"):
-        images[k] = process_frame(renderer.render(*poses[k], rng))
+        frame = renderer.render(*poses[k], rng)
+        images[k] = process_frame(frame if augment is None else augment(frame, draw))
     free = np.stack([process_frame(renderer.reference(rng)) for _ in range(max(10, samples // 10))])
     config = {"sensor": sensor, "seed": seed, "samples": samples, "ranges": ranges.to_dict(),
               "render": dc.asdict(render)}
+    if augment is not None:
+        config["augment"] = augment.to_dict()
     return TactileData(images, poses, free, reference, config)
 
 

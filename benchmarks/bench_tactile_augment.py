@@ -1,0 +1,95 @@
+"""Domain randomisation against none at an equal budget (issue 13, item 2): the same presses
+(sensor, seed, ranges and renderer of the shipped network's data), collected once plain and once
+with augment.Randomiser on each raw frame, each trained with the shipped network's settings for
+the same ``--minutes`` on one thread; then both networks through bench_tactile_shift's suite on
+held-out raw frames.
+
+    python benchmarks/bench_tactile_augment.py [--sensor 1] [--samples 2000] [--minutes 4]
+        [--presses 200] [--json FILE] [--save-dir DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses as dc
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import bench_tactile_shift as shift  # noqa: E402
+from pinch_drake.output import write_json  # noqa: E402
+
+
+def main(argv=None) -> int:
+    import torch
+
+    from pinch_drake.tactile.augment import Randomiser, conditions
+    from pinch_drake.tactile.config import TactileConfig
+    from pinch_drake.tactile.data import collect
+    from pinch_drake.tactile.model import load_model
+    from pinch_drake.tactile.render import RenderConfig
+    from pinch_drake.tactile.train import train
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sensor", type=int, default=1)
+    parser.add_argument("--samples", type=int, default=2000)
+    parser.add_argument("--minutes", type=float, default=4.0)
+    parser.add_argument("--presses", type=int, default=200)
+    parser.add_argument("--free", type=int, default=50)
+    parser.add_argument("--seed", type=int, default=424242)
+    parser.add_argument("--json", metavar="FILE")
+    parser.add_argument("--save-dir", metavar="DIR", help="keep both networks' .pt there")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    start, cpu_start, load_before = time.perf_counter(), time.process_time(), os.getloadavg()
+    shipped = load_model(args.sensor)
+    data_config = shipped.info["data"]
+    render = RenderConfig(**data_config["render"])
+    config = dc.replace(shipped.config, max_minutes=args.minutes, max_epochs=1000,
+                        patience=1000)  # the budget is the time, the same for both
+    figures = {"sensor": args.sensor, "samples": args.samples, "minutes": args.minutes,
+               "seed": args.seed, "augment": Randomiser().to_dict(), "runs": {}}
+    margin = TactileConfig().range_margin
+    for name, augment in (("plain", None), ("augmented", Randomiser())):
+        data = collect(args.sensor, args.samples, int(data_config["seed"]), shipped.ranges,
+                       render, augment=augment)
+        t0 = time.process_time()
+        model, history = train(data, config, 0)
+        model.info = {"data": data.config, "net": dc.asdict(config),
+                      "train_time_s": history.wall_time_s, "epochs": len(history.val_loss)}
+        if args.save_dir:
+            model.save(str(Path(args.save_dir) / f"sensor{args.sensor}_{name}.pt"))
+        frames = shift.render_set(model, args.presses, args.free, args.seed)
+        run = {"epochs": len(history.val_loss), "train_wall_s": history.wall_time_s,
+               "train_cpu_s": time.process_time() - t0, "conditions": {}}
+        for cname, alter in conditions().items():
+            r = shift.run_condition(model, frames, alter, args.seed, margin)
+            run["conditions"][cname] = {"mae": r["mae"], "in_range": r["in_range"]}
+            m = r["mae"]
+            print(f"{name:9s} {cname:15s} MAE z {m['z_mm']:.4f} mm roll {m['roll_deg']:.3f} "
+                  f"pitch {m['pitch_deg']:.3f} deg, in range {100 * r['in_range']:.0f} %",
+                  flush=True)
+        figures["runs"][name] = run
+        print(f"{name}: {run['epochs']} epochs in {run['train_wall_s']:.0f} s wall, "
+              f"{run['train_cpu_s']:.0f} s CPU", flush=True)
+    ratio = {}
+    for cname in conditions():
+        p, a = (figures["runs"][k]["conditions"][cname]["mae"] for k in ("plain", "augmented"))
+        ratio[cname] = {k: p[k] / a[k] for k in p}
+    figures["plain_over_augmented"] = ratio
+    figures["wall_s"] = time.perf_counter() - start
+    figures["cpu_s"] = time.process_time() - cpu_start
+    figures["load_average_before_after"] = [load_before[0], os.getloadavg()[0]]
+    print(f"wall {figures['wall_s']:.0f} s, CPU {figures['cpu_s']:.0f} s, load "
+          f"{load_before[0]:.1f} -> {os.getloadavg()[0]:.1f}")
+    if args.json:
+        write_json(args.json, figures)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
