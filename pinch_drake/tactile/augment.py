@@ -11,7 +11,6 @@ of the same shape; OpenCV does the resampling (bilinear, borders replicated).
 from __future__ import annotations
 
 import dataclasses as dc
-import math
 
 import cv2
 import numpy as np
@@ -101,8 +100,3 @@ class Randomiser:
     def to_dict(self) -> dict:
         return dc.asdict(self)
 
-
-def check_randomiser(r: Randomiser) -> None:
-    for name, value in dc.asdict(r).items():
-        if not (math.isfinite(value) and value >= 0):
-            raise ValueError(f"augmentation {name}: must be >= 0, got {value}")
