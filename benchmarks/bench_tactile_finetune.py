@@ -52,6 +52,8 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=424243)
     parser.add_argument("--max-epochs", type=int, default=40)
     parser.add_argument("--max-minutes", type=float, default=5.0)
+    parser.add_argument("--learning-rate", type=float, default=1e-3)
+    parser.add_argument("--patience", type=int, default=8)
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
@@ -66,12 +68,14 @@ def main(argv=None) -> int:
         tuning = import_folder(f"{tmp}/train", args.sensor)
         test = import_folder(f"{tmp}/test", args.sensor)
     own = collect(args.sensor, args.test, args.seed, shipped.ranges, render)
-    config = dc.replace(shipped.config, learning_rate=1e-3, max_epochs=args.max_epochs,
-                        max_minutes=args.max_minutes)
+    config = dc.replace(shipped.config, learning_rate=args.learning_rate,
+                        max_epochs=args.max_epochs, max_minutes=args.max_minutes,
+                        patience=args.patience)
     t0 = time.process_time()
     tuned, history = train(tuning, config, 0, start=shipped)
     figures = {"sensor": args.sensor, "variant_fabrication": args.variant, "train": args.train,
                "test": args.test, "seed": args.seed, "frames": "640x480 JPEG quality 90",
+               "learning_rate": args.learning_rate, "patience": args.patience,
                "own_sensor": _mae(shipped, own), "variant_before": _mae(shipped, test),
                "variant_after": _mae(tuned, test),
                "finetune": {"epochs": len(history.val_loss), "stopped": history.stopped,

@@ -183,13 +183,15 @@ def cmd_finetune(args) -> int:
         raise UserError(f"--data: {args.data} holds sensor {data.sensor}'s presses, not {sensor}'s")
     if not Path(args.out).parent.is_dir():
         raise UserError(f"--out: folder {Path(args.out).parent} does not exist")
+    _positive("--patience", args.patience, integer=True)
     config = dc.replace(start.config, learning_rate=args.learning_rate,
-                        max_epochs=args.max_epochs, max_minutes=args.max_minutes)
+                        max_epochs=args.max_epochs, max_minutes=args.max_minutes,
+                        patience=args.patience)
     model, history = train(data, config, args.seed, progress=sys.stderr.isatty(), start=start)
     model.info = {
         "command": _command_line("finetune", args, ("sensor", "data", "weights", "out", "seed",
                                                     "learning_rate", "max_minutes", "max_epochs",
-                                                    "threads")),
+                                                    "patience", "threads")),
         "finetuned_from": str(args.weights or f"models/tactile/sensor{sensor}.pt"),
         "start_info": {k: start.info.get(k) for k in ("command", "data")},
         "seed": args.seed, "net": dc.asdict(model.config), "data": data.config,
@@ -348,8 +350,10 @@ def add_commands(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="FILE", help="weights (.pt); a .json beside")
     p.add_argument("--seed", type=int, default=0, help="split seed")
     p.add_argument("--learning-rate", type=float, default=1e-3)
-    p.add_argument("--max-epochs", type=int, default=40)
-    p.add_argument("--max-minutes", type=float, default=5.0)
+    p.add_argument("--max-epochs", type=int, default=150)
+    p.add_argument("--max-minutes", type=float, default=8.0)
+    p.add_argument("--patience", type=int, default=8, help="early stop after this many epochs "
+                   "without a better validation loss")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     p.set_defaults(run=cmd_finetune)
 
