@@ -351,13 +351,13 @@ def add_commands(subparsers) -> None:
     p.add_argument("--data", required=True, metavar="DIR", help="a collected or imported set")
     p.add_argument("--weights", metavar="FILE", help="start from (default: the shipped ones)")
     p.add_argument("--out", required=True, metavar="FILE", help="weights (.pt); a .json beside")
-    p.add_argument("--seed", type=int, default=0, help="split seed")
+    p.add_argument("--seed", type=seed, default=0, help="split seed")
     p.add_argument("--learning-rate", type=float, default=1e-3)
     p.add_argument("--max-epochs", type=int, default=150)
     p.add_argument("--max-minutes", type=float, default=8.0)
     p.add_argument("--patience", type=int, default=8, help="early stop after this many epochs "
                    "without a better validation loss")
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+    p.add_argument("--threads", type=process_count, default=1, help="torch CPU threads (default 1)")
     p.set_defaults(run=cmd_finetune)
 
     p = sub.add_parser("tune", help="Bayesian (TPE) search over the network's hyperparameters")
