@@ -80,6 +80,11 @@ class ControllerConfig:
     deviations of Gaussian tilts of each frame about its own t_x and t_y axes, drawn afresh
     every ``frame_noise_period`` [s] from the scenario's ``seed`` and held in between (a stand-in
     for the tactile estimator's error, whose roll and pitch are tilts about t_x and t_y).
+
+    Beyond the paper (docs/beyond_the_paper.md): ``rolling_setpoint`` [phi*, psi*] [rad], the
+    rolling angles' set-points when the controller's ``rolling_setpoint`` input is unconnected;
+    ``gravity_compensation`` adds -tau_g(q) of the fingers' own weight; ``load_mass`` [kg], a
+    known object mass whose weight the tips carry (m g / 2 each).
     """
 
     f_d: float = 4.0
@@ -89,6 +94,9 @@ class ControllerConfig:
     frame_error_deg: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0])
     frame_noise_deg: typing.List[float] = dc.field(default_factory=lambda: [0.0] * 4)
     frame_noise_period: float = 0.1
+    rolling_setpoint: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    gravity_compensation: bool = False
+    load_mass: float = 0.0
 
     def validate(self, hand: Hand) -> None:
         n = hand.joints_per_finger
@@ -111,6 +119,12 @@ class ControllerConfig:
                 f"needs 4 standard deviations in [0, 90) deg, got {self.frame_noise_deg}")
         require(finite_positive(self.frame_noise_period), "controller.frame_noise_period",
                 f"must be > 0 s, got {self.frame_noise_period}")
+        require(len(self.rolling_setpoint) == 2 and all_finite(self.rolling_setpoint)
+                and all(abs(a) < math.pi / 2 for a in self.rolling_setpoint),
+                "controller.rolling_setpoint",
+                f"needs 2 angles [phi*, psi*] within +-pi/2 rad, got {self.rolling_setpoint}")
+        require(finite_nonnegative(self.load_mass), "controller.load_mass",
+                f"must be >= 0 kg, got {self.load_mass}")
 
 
 @dc.dataclass

@@ -157,15 +157,19 @@ def random_case(kin, rng):
 
 
 def test_ports_and_attributes_have_the_documented_sizes(controller):
-    """finger_state 16, contact_frames 12, enabled 1 (optional) in; joint_torques 8, rolling_angles
-    4, controller_frames 12 out; discrete state [4 rolling angles, stepped yet, q there]."""
+    """finger_state 16, contact_frames 12, enabled 1, rolling_setpoint 2, f_d 1 (the last three
+    optional) in; joint_torques 8, rolling_angles 4, controller_frames 12, command 6 out;
+    discrete state [4 rolling angles, stepped yet, q there]."""
     assert controller.GetInputPort("finger_state").size() == 2 * NUM_JOINTS == 16
     assert controller.GetInputPort("contact_frames").size() == 12
     assert controller.GetOutputPort("joint_torques").size() == NUM_JOINTS == 8
     assert controller.GetOutputPort("rolling_angles").size() == 4
     assert controller.GetInputPort("enabled").size() == 1
     assert controller.GetOutputPort("controller_frames").size() == 12
-    assert controller.num_input_ports() == 3 and controller.num_output_ports() == 3
+    assert controller.GetInputPort("rolling_setpoint").size() == 2
+    assert controller.GetInputPort("f_d").size() == 1
+    assert controller.GetOutputPort("command").size() == 6
+    assert controller.num_input_ports() == 5 and controller.num_output_ports() == 4
     context = controller.CreateDefaultContext()
     assert context.num_discrete_state_groups() == 1
     np.testing.assert_array_equal(context.get_discrete_state_vector().value(),

@@ -36,6 +36,17 @@ class PinchController(LeafSystem):
     at every state where condition 1 holds. Output ``controller_frames`` gives them (zeros while
     not enabled, when the measured frames are not read).
 
+    Beyond the paper (docs/beyond_the_paper.md): optional input ``rolling_setpoint`` [phi*, psi*]
+    [rad] (unconnected: ``config.rolling_setpoint``) moves the rolling terms' zero, sin(psi -
+    psi*) and sin(phi - phi*), so that the grasp settles at another point of the equilibrium
+    manifold (another object orientation); optional input ``f_d`` [N] (unconnected:
+    ``config.f_d``) replaces the grasp force at run time (a SlipAdaptiveForce). With
+    ``config.gravity_compensation`` the torques add -tau_g(q) of the controller's own plant
+    (MultibodyPlant.CalcGravityGeneralizedForces), and with ``config.load_mass`` m each tip adds
+    -m g / 2 to the force it applies, carrying the object's weight. Output ``command`` gives
+    step_kernel's command [f_d, phi*, psi*, load force (3)] as used. With zero set-points, no
+    load and no compensation the torques are bit for bit those of eq. (control).
+
     ``hand`` gives the kinematics (pinch_drake.hand; a Rig's ``hand``) and the joint count n per
     finger, so ``config.K_v`` has n gains and the state ports 4 n entries. The
     attribute ``plant`` is the fingers' MultibodyPlant and ``tip_frames`` its tip-centre frames;
@@ -58,7 +69,16 @@ class PinchController(LeafSystem):
         self._state_port = self.DeclareVectorInputPort("finger_state", 2 * n)
         self._frames_port = self.DeclareVectorInputPort("contact_frames", 12)
         self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
+        self._setpoint_port = self.DeclareVectorInputPort("rolling_setpoint", 2)
+        self._f_d_port = self.DeclareVectorInputPort("f_d", 1)
         k = step_kernel
+        self._command = np.zeros(k.COMMAND_SIZE)  # the command of unconnected inputs
+        self._command[k.CMD_F_D] = config.f_d
+        self._command[k.CMD_SETPOINT] = config.rolling_setpoint
+        gravity = self.plant.gravity_field().gravity_vector()
+        self._command[k.CMD_LOAD] = -0.5 * config.load_mass * gravity
+        self._gravity_context = (self.plant.CreateDefaultContext()
+                                 if config.gravity_compensation else None)
         if self._period > 0:
             # step_kernel's memory: the rolling angles, then [1, q] of the step that made them.
             self._memory = self.DeclareDiscreteState(k.PREVIOUS_Q + n)
@@ -74,7 +94,7 @@ class PinchController(LeafSystem):
             "step", ValueProducer(allocate=AbstractValue.Make(np.zeros(self._next.stop + 1)).Clone,
                                   calc=self._calc_step),
             {self._state_port.ticket(), self._frames_port.ticket(), self._enabled_port.ticket(),
-             memory_ticket})
+             self._setpoint_port.ticket(), self._f_d_port.ticket(), memory_ticket})
         self.DeclareVectorOutputPort(
             "joint_torques", n, lambda context, output: output.SetFromVector(
                 self._step.Eval(context)[:n]),
@@ -85,6 +105,21 @@ class PinchController(LeafSystem):
             "controller_frames", 12, lambda context, output: output.SetFromVector(
                 self._step.Eval(context)[n + k.FRAMES:n + k.NEXT]),
             prerequisites_of_calc={self._step.ticket()})
+        self.DeclareVectorOutputPort(
+            "command", k.COMMAND_SIZE, lambda context, output: output.SetFromVector(
+                self._command_of(context)),
+            prerequisites_of_calc={self._setpoint_port.ticket(), self._f_d_port.ticket()})
+
+    def _command_of(self, context) -> np.ndarray:
+        """step_kernel's command: the connected inputs, else the config's values."""
+        if not (self._setpoint_port.HasValue(context) or self._f_d_port.HasValue(context)):
+            return self._command
+        command = self._command.copy()
+        if self._setpoint_port.HasValue(context):
+            command[step_kernel.CMD_SETPOINT] = self._setpoint_port.Eval(context)
+        if self._f_d_port.HasValue(context):
+            command[step_kernel.CMD_F_D] = self._f_d_port.Eval(context)[0]
+        return command
 
     def _memory_of(self, context) -> np.ndarray:
         """[rolling angles; stepped yet; q there] (continuous: the angles, never stepped)."""
@@ -105,13 +140,16 @@ class PinchController(LeafSystem):
             return
         measured = self._frames_port.Eval(context)
         c = self._chains
-        status = step_kernel.step(self._state_port.Eval(context), measured,
-                                  self._memory_of(context), c.joints, c.index, c.tip,
-                                  self._params, out)
+        x = self._state_port.Eval(context)
+        status = step_kernel.step(x, measured, self._memory_of(context), c.joints, c.index,
+                                  c.tip, self._params, self._command_of(context), out)
         if status == step_kernel.NONFINITE_STATE:
             raise RuntimeError(f"PinchController: non-finite finger_state at t = {context.get_time()}")
         if status:
             contact_frames.raise_mirror_status(status, measured)
+        if self._gravity_context is not None:
+            self.plant.SetPositions(self._gravity_context, x[:n])
+            out[:n] -= self.plant.CalcGravityGeneralizedForces(self._gravity_context)
         out[-1] = 1.0
 
     def _integrate_rolling(self, context, discrete_state) -> None:

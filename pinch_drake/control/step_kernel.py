@@ -137,6 +137,10 @@ def tip_kinematics(q, joints, index, tip, J, p_tips) -> None:
 
 # ``step``'s params: [f_d, r, reference axis (3), K_v (num_v)].
 F_D, RADIUS, REFERENCE, K_V = 0, 1, slice(2, 5), 5
+# ``step``'s command, the inputs that may change at run time (docs/beyond_the_paper.md):
+# [f_d, phi*, psi*, load force (3)]: the grasp force, the rolling set-points of eq. (psiall) and a
+# force both tips add to what they apply on the object (hand frame), to carry its weight.
+CMD_F_D, CMD_SETPOINT, CMD_LOAD, COMMAND_SIZE = 0, slice(1, 3), slice(3, 6), 6
 NONFINITE_STATE = 5  # the status of a non-finite x (1-4: contact_frames.mirror_status)
 
 
@@ -152,19 +156,22 @@ RATES, FRAMES, NEXT = 0, 4, 16
 
 
 @numba.njit(cache=True)
-def step(x, measured, memory, joints, index, tip, params, out) -> int:
+def step(x, measured, memory, joints, index, tip, params, command, out) -> int:
     """One controller step into ``out`` = [torques (num_v); rates (4); controller frames (12);
     memory after this step: the rolling angles, 1, q]. Returns 0, or NONFINITE_STATE, or the
     status of contact_frames.mirror_status (``out`` is then not valid).
 
     x = [q; v] of both fingers; measured: the contact_frames input (only its normals are used);
     memory = [phi1, phi2, psi1, psi2] at the previous step, then 1 and q there (or 0 before a
-    first step); params as ``params``. rates = [phi1', phi2', psi1', psi2'] = [t_y1.w_t1,
+    first step); params as ``params``; command = [f_d, phi*, psi*, load force (3)] (``CMD_*``;
+    f_d here, not params' F_D, is the one used). rates = [phi1', phi2', psi1', psi2'] = [t_y1.w_t1,
     -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]. The rolling angles advance by the same projections of the
     tips' rotations since the previous step, w_ti dt = J_wi (q - q_previous): the displacement,
     not v dt, so that a state sampled late, twice or not at all (a hand's status stream) neither
     loses nor repeats rolling. torques = eq. (control) with eq. (psiall) on the mirror frames and
-    these rolling angles.
+    these rolling angles, each measured from its set-point (sin(psi - psi*), sin(phi - phi*):
+    with zero set-points and zero load the torques are exactly those of eq. (control)), plus
+    J_vi^T of the load force on each tip.
     """
     for value in x:
         if not np.isfinite(value):
@@ -201,17 +208,17 @@ def step(x, measured, memory, joints, index, tip, params, out) -> int:
         signal[3] = _dot(frames[6:9], spin[3:6])
     for i in range(4):
         angles[i] += memory[i]
-    f_d, r = params[F_D], params[RADIUS]
-    a = -r * f_d * np.sin(angles[2] - angles[3])  # eq. (psiall)
-    b = r * f_d * np.sin(angles[1] - angles[0])
+    f_d, r = command[CMD_F_D], params[RADIUS]
+    a = -r * f_d * np.sin(angles[2] - angles[3] - command[2])  # eq. (psiall), psi - psi*
+    b = r * f_d * np.sin(angles[1] - angles[0] - command[1])  # phi - phi*
     # Tip wrenches [tau; f]: finger 1 pushes along +t1t2, finger 2 along -t1t2; the rolling
     # terms -r f_d [(-1)^(i+1) t_xi sin(psi) - t_yi sin(phi)].
     wrench = np.empty(12)
     for i in range(3):
         wrench[i] = a * frames[i] + b * frames[3 + i]
-        wrench[3 + i] = f_d * t1t2[i]
+        wrench[3 + i] = f_d * t1t2[i] + command[3 + i]
         wrench[6 + i] = b * frames[9 + i] - a * frames[6 + i]
-        wrench[9 + i] = -f_d * t1t2[i]
+        wrench[9 + i] = -f_d * t1t2[i] + command[3 + i]
     for column in range(num_v):
         torque = -params[K_V + column] * x[num_v + column]
         for row in range(12):
