@@ -78,7 +78,9 @@ def add_controller_side(builder: DiagramBuilder, rig: Rig, station: Station, fra
     With ``scenario.phases``: GraspPhaseLogic on the contact flags ``contact`` [c1, c2] (default:
     the tactile estimators' flags with ``contact_frames: tactile``, else the station's ground
     truth through TruthContactFlags) drives ``fingers.mode``, ``fingers.position_commanded`` and
-    the controller's ``enabled``. ``controller`` replaces the scenario's PinchController (tests
+    the controller's ``enabled``. With ``scenario.reorient``: an ObjectOrientationController
+    (control/orientation.py) drives the controller's ``grasp_line`` and ``rolling_setpoint``.
+    ``controller`` replaces the scenario's PinchController (tests
     use it to break eq. control)."""
     scenario, hand = rig.scenario, rig.hand
     controller = builder.AddNamedSystem(
@@ -99,7 +101,26 @@ def add_controller_side(builder: DiagramBuilder, rig: Rig, station: Station, fra
     if scenario.phases is not None:
         logic = _add_grasp_phases(builder, rig, station, controller, contact)
         logged["phase"] = logic.GetOutputPort("phase")
+    if scenario.reorient is not None:
+        logged.update(_add_orientation_controller(builder, rig, station, controller, frames))
     return ControllerSide(controller, torques, logic, logged)
+
+
+def _add_orientation_controller(builder: DiagramBuilder, rig: Rig, station: Station,
+                                controller: PinchController, frames: OutputPort) -> dict:
+    """ObjectOrientationController (scenario.reorient) on the finger state, feeding the
+    controller's grasp_line and rolling_setpoint; returns its signals to log."""
+    from pinch_drake.control.orientation import ObjectOrientationController
+
+    outer = builder.AddNamedSystem("orientation_controller", ObjectOrientationController(
+        rig.scenario.reorient, rig.hand))
+    builder.Connect(station.port("fingers.state_measured"), outer.GetInputPort("finger_state"))
+    builder.Connect(controller.GetOutputPort("rolling_angles"), outer.GetInputPort("rolling_angles"))
+    builder.Connect(frames, outer.GetInputPort("contact_frames"))
+    for port in ("grasp_line", "rolling_setpoint"):
+        builder.Connect(outer.GetOutputPort(port), controller.GetInputPort(port))
+    return {"orientation_command": outer.GetOutputPort("command"),
+            "controller_command": controller.GetOutputPort("command")}
 
 
 def _add_grasp_phases(builder: DiagramBuilder, rig: Rig, station: Station,

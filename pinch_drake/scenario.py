@@ -84,7 +84,9 @@ class ControllerConfig:
     Beyond the paper (docs/beyond_the_paper.md): ``rolling_setpoint`` [phi*, psi*] [rad], the
     rolling angles' set-points when the controller's ``rolling_setpoint`` input is unconnected;
     ``gravity_compensation`` adds -tau_g(q) of the fingers' own weight; ``load_mass`` [kg], a
-    known object mass whose weight the tips carry (m g / 2 each).
+    known object mass whose weight the tips carry (m g / 2 each); ``orientation_stiffness`` [N
+    m/rad], the stiffness of the grasp-line set-point when the controller's ``grasp_line`` input
+    is connected (an ObjectOrientationController).
     """
 
     f_d: float = 4.0
@@ -97,6 +99,7 @@ class ControllerConfig:
     rolling_setpoint: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0])
     gravity_compensation: bool = False
     load_mass: float = 0.0
+    orientation_stiffness: float = 0.3
 
     def validate(self, hand: Hand) -> None:
         n = hand.joints_per_finger
@@ -125,6 +128,8 @@ class ControllerConfig:
                 f"needs 2 angles [phi*, psi*] within +-pi/2 rad, got {self.rolling_setpoint}")
         require(finite_nonnegative(self.load_mass), "controller.load_mass",
                 f"must be >= 0 kg, got {self.load_mass}")
+        require(finite_nonnegative(self.orientation_stiffness), "controller.orientation_stiffness",
+                f"must be >= 0 N m/rad, got {self.orientation_stiffness}")
 
 
 @dc.dataclass
@@ -291,6 +296,50 @@ class PerturbationConfig:
             end = pulse.start + pulse.duration
 
 
+# The reorientation experiment's default targets [deg about the grasp frame's y and z axes]: 8 on
+# a 20 deg circle, 45 deg apart, in order, so that each step from the previous one is 15.3 deg
+# (the first 20 deg from the grasp's own orientation).
+DEFAULT_REORIENT_TARGETS_DEG = [
+    [round(20.0 * math.cos(math.radians(a)), 6), round(20.0 * math.sin(math.radians(a)), 6)]
+    for a in range(0, 360, 45)]
+
+
+@dc.dataclass
+class ReorientConfig:
+    """In-hand reorientation (docs/beyond_the_paper.md; control/orientation.py): from ``start``
+    [s] on, the object is turned to each of ``targets_deg`` in turn, ``hold`` [s] each: [a, b]
+    [deg], the rotation a y_g + b z_g relative to the grasp's orientation at ``start``, where x_g
+    is the grasp line t1t2 then, y_g the hand's tangent reference made orthogonal to it and z_g =
+    x_g x y_g (the rotation about x_g, the pinch axis, is not controlled). The command moves
+    towards each target at ``rate_deg_s``; the outer loop updates every ``period`` [s]. With
+    ``follow_rolling`` the rolling set-points follow the rolling angles while the command moves
+    (ObjectOrientationController); else they stay [0, 0], the paper's. ``integral_gain`` [1/s]
+    turns the grasp-line set-point by the integral of the error of the object's axis as the
+    contact normals measure it (0: no such feedback)."""
+
+    targets_deg: typing.List[typing.List[float]] = dc.field(
+        default_factory=lambda: copy.deepcopy(DEFAULT_REORIENT_TARGETS_DEG))
+    start: float = 3.0
+    hold: float = 3.0
+    rate_deg_s: float = 20.0
+    period: float = 0.001
+    follow_rolling: bool = False
+    integral_gain: float = 1.0
+
+    def validate(self) -> None:
+        require(len(self.targets_deg) > 0 and all(
+            len(t) == 2 and all_finite(t) and all(abs(a) <= 45.0 for a in t)
+            for t in self.targets_deg), "reorient.targets_deg",
+            f"needs a list of [a, b] angle pairs within +-45 deg, got {self.targets_deg}")
+        require(finite_nonnegative(self.start), "reorient.start", f"must be >= 0 s, got "
+                                                                  f"{self.start}")
+        require(finite_nonnegative(self.integral_gain), "reorient.integral_gain",
+                f"must be >= 0 1/s, got {self.integral_gain}")
+        for name in ("hold", "rate_deg_s", "period"):
+            require(finite_positive(getattr(self, name)), f"reorient.{name}",
+                    f"must be > 0, got {getattr(self, name)}")
+
+
 @dc.dataclass
 class Scenario:
     """One runnable diagram. The plant steps at 0.1 ms while the controller runs at 1 kHz: Drake's
@@ -328,6 +377,8 @@ class Scenario:
     phases: typing.Optional[PhasesConfig] = None
     # External force pulses on the fingers (PerturbationConfig; sim station only); None: none.
     perturbation: typing.Optional[PerturbationConfig] = None
+    # In-hand reorientation targets (ReorientConfig); None: the grasp holds its orientation.
+    reorient: typing.Optional[ReorientConfig] = None
 
     def validate(self) -> None:
         """Raises ScenarioError ``<field>: <what is valid>`` for the first field that cannot be
@@ -354,6 +405,8 @@ class Scenario:
                     "phases need a discrete controller (> 0 s) whose rolling angles can be reset")
         if self.perturbation is not None:
             self.perturbation.validate()
+        if self.reorient is not None:
+            self.reorient.validate()
 
 
 def _validate_plant(p: MultibodyPlantConfig) -> None:

@@ -157,8 +157,9 @@ def random_case(kin, rng):
 
 
 def test_ports_and_attributes_have_the_documented_sizes(controller):
-    """finger_state 16, contact_frames 12, enabled 1, rolling_setpoint 2, f_d 1 (the last three
-    optional) in; joint_torques 8, rolling_angles 4, controller_frames 12, command 6 out;
+    """finger_state 16, contact_frames 12, enabled 1, rolling_setpoint 2, f_d 1, grasp_line 3
+    (the last four optional) in; joint_torques 8, rolling_angles 4, controller_frames 12, command
+    10 out;
     discrete state [4 rolling angles, stepped yet, q there]."""
     assert controller.GetInputPort("finger_state").size() == 2 * NUM_JOINTS == 16
     assert controller.GetInputPort("contact_frames").size() == 12
@@ -168,8 +169,9 @@ def test_ports_and_attributes_have_the_documented_sizes(controller):
     assert controller.GetOutputPort("controller_frames").size() == 12
     assert controller.GetInputPort("rolling_setpoint").size() == 2
     assert controller.GetInputPort("f_d").size() == 1
-    assert controller.GetOutputPort("command").size() == 6
-    assert controller.num_input_ports() == 5 and controller.num_output_ports() == 4
+    assert controller.GetOutputPort("command").size() == 10
+    assert controller.GetInputPort("grasp_line").size() == 3
+    assert controller.num_input_ports() == 6 and controller.num_output_ports() == 4
     context = controller.CreateDefaultContext()
     assert context.num_discrete_state_groups() == 1
     np.testing.assert_array_equal(context.get_discrete_state_vector().value(),

@@ -122,3 +122,28 @@ def test_load_mass_adds_half_the_weight_to_each_tip_force(kin):
     lift = np.array([0.0, 0.0, 0.5 * m * 9.81])
     expected = np.concatenate([kin.jacobians(q, i)[0].T @ lift for i in range(2)])
     np.testing.assert_allclose(delta, expected, atol=1e-8)
+
+
+def test_grasp_line_term_is_the_gradient_of_its_potential(controller, kin):
+    """With grasp_line e*, the added torques' power on any joint motion is -d/dt of
+    k (1 - t1t2 . e*), k = orientation_stiffness, differenced along the motion."""
+    rng = np.random.default_rng(26)
+    k = CONFIG.orientation_stiffness
+    h = 1e-6
+    for _ in range(10):
+        q, v, frames, rolling = random_case(kin, rng)
+        e = rng.normal(size=3)
+        e /= np.linalg.norm(e)
+        rest = np.zeros(NUM_JOINTS)
+        context = make_context(controller, q, rest, frames, rolling)
+        controller.GetInputPort("grasp_line").FixValue(context, e)
+        delta = (controller.GetOutputPort("joint_torques").Eval(context)
+                 - torques(controller, q, rest, frames, rolling))
+
+        def potential(s):
+            d = kin.position(q + s * v, 1) - kin.position(q + s * v, 0)
+            return k * (1.0 - d @ e / np.linalg.norm(d))
+
+        rate = (potential(h) - potential(-h)) / (2 * h)
+        assert delta @ v == pytest.approx(-rate, rel=1e-5, abs=1e-9)
+        assert controller.GetOutputPort("command").Eval(context)[6] == k

@@ -245,6 +245,60 @@ def cmd_payload(args) -> int:
     return 0 if result.passed else EXIT_FAILED
 
 
+def _target(text: str) -> list[float]:
+    """A --targets item A,B [deg] (about the grasp frame's y and z axes)."""
+    try:
+        a, b = (float(x) for x in text.split(","))
+    except ValueError:
+        raise UserError(f"--targets: '{text}' is not A,B in degrees (e.g. 20,0)") from None
+    if not (np.isfinite(a) and np.isfinite(b) and abs(a) <= 45 and abs(b) <= 45):
+        raise UserError(f"--targets: '{text}': angles must be finite and within +-45 deg")
+    return [a, b]
+
+
+def _reorient_summary(report: dict) -> str:
+    lines = [f"{report['scenario']} on the {report['station']} station ({report['contact_frames']} "
+             f"frames), {len(report['targets'])} targets, {report['duration_s']:.1f} s "
+             f"({report['wall_time_s']:.1f} s wall): {report['verdict']}"]
+    for k, item in enumerate(report["targets"]):
+        settle = ("not settled" if item["settle_time_s"] is None
+                  else f"settled in {item['settle_time_s']:.2f} s")
+        lines.append(f"  {k + 1}. target {item['target_deg'][0]:+6.2f}, {item['target_deg'][1]:+6.2f}"
+                     f" deg: error {item['orientation_error_deg']:.3f} deg, {settle}, force off "
+                     f"f_d by up to {100 * item['force_error_rel_max']:.2f} %, "
+                     f"{'SLIP' if item['slip_detected'] else 'no slip'}, spin about the grasp "
+                     f"axis {item['spin_about_grasp_axis_deg']:+.2f} deg")
+    return "\n".join(lines + [f"  FAIL: {reason}" for reason in report["reasons"]])
+
+
+def cmd_reorient(args) -> int:
+    from pinch_drake.analysis.reorient import plot_reorient, run_reorient, with_targets
+    from pinch_drake.simulation import SimulationError
+
+    scenario = load_scenario_argument(args)
+    check_outputs(args, others={"html": (".html", ".htm")})
+    targets = [_target(t) for t in args.targets] if args.targets else None
+    scenario = with_targets(scenario, targets, where=f"{scenario.name} with --targets")
+    meshcat = None
+    if args.html:
+        from pydrake.geometry import Meshcat, MeshcatParams
+
+        meshcat = Meshcat(MeshcatParams(host="localhost"))
+    try:
+        result = run_reorient(scenario, args.station, meshcat=meshcat)
+    except SimulationError as e:
+        print(f"FAIL: {scenario.name}: {e}; no results written", file=sys.stderr)
+        return EXIT_FAILED
+    _write_results(args, result, _reorient_summary(result.report), plot_reorient)
+    if args.html:
+        from pathlib import Path
+
+        html = meshcat.StaticHtml()
+        write_atomically(args.html, lambda tmp: Path(tmp).write_text(html))
+        print(f"Meshcat recording: {args.html}")
+    return 0 if result.passed else EXIT_FAILED
+
+
 def add_commands(subparsers) -> None:
     verify = subparsers.add_parser(
         "verify-passivity", help="check dV/dt = -W and the equilibrium on a run (appendix)")
@@ -319,3 +373,18 @@ def add_commands(subparsers) -> None:
                               "their weight; eq. sys1 has no gravity term)")
     payload.add_argument("--json", metavar="FILE", help="write every trial's figures as JSON")
     payload.set_defaults(run=cmd_payload)
+
+    reorient = experiments.add_parser(
+        "reorient", help="in-hand reorientation: turn the grasped object to a sequence of "
+                         "orientation targets (beyond the paper)")
+    add_scenario_argument(reorient, default="sim_cube")
+    reorient.add_argument(
+        "--targets", nargs="+", metavar="A,B",
+        help="targets [deg] about the grasp frame's y and z axes, relative to the grasp's own "
+             "orientation (default: 8 on a 20 deg circle, 45 deg apart)")
+    reorient.add_argument("--station", choices=("sim", "reference"), default="sim")
+    reorient.add_argument("--json", metavar="FILE", help="write the per-target figures as JSON")
+    reorient.add_argument("--plot", metavar="FILE",
+                          help="plot commanded and achieved orientation and the grasp force")
+    reorient.add_argument("--html", metavar="FILE", help="write a Meshcat recording of the run")
+    reorient.set_defaults(run=cmd_reorient)

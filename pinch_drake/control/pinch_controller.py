@@ -43,8 +43,11 @@ class PinchController(LeafSystem):
     ``config.f_d``) replaces the grasp force at run time (a SlipAdaptiveForce). With
     ``config.gravity_compensation`` the torques add -tau_g(q) of the controller's own plant
     (MultibodyPlant.CalcGravityGeneralizedForces), and with ``config.load_mass`` m each tip adds
-    -m g / 2 to the force it applies, carrying the object's weight. Output ``command`` gives
-    step_kernel's command [f_d, phi*, psi*, load force (3)] as used. With zero set-points, no
+    -m g / 2 to the force it applies, carrying the object's weight. Optional input ``grasp_line``
+    e* (a unit vector, hand frame; an ObjectOrientationController) adds the potential
+    ``config.orientation_stiffness`` (1 - t1t2 . e*), which turns the grasp line, and with it the
+    object, towards e* (unconnected: no such term). Output ``command`` gives step_kernel's
+    command [f_d, phi*, psi*, load force (3), k_line, e* (3)] as used. With zero set-points, no
     load and no compensation the torques are bit for bit those of eq. (control).
 
     ``hand`` gives the kinematics (pinch_drake.hand; a Rig's ``hand``) and the joint count n per
@@ -71,6 +74,8 @@ class PinchController(LeafSystem):
         self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
         self._setpoint_port = self.DeclareVectorInputPort("rolling_setpoint", 2)
         self._f_d_port = self.DeclareVectorInputPort("f_d", 1)
+        self._line_port = self.DeclareVectorInputPort("grasp_line", 3)
+        self._line_gain = config.orientation_stiffness
         k = step_kernel
         self._command = np.zeros(k.COMMAND_SIZE)  # the command of unconnected inputs
         self._command[k.CMD_F_D] = config.f_d
@@ -94,7 +99,8 @@ class PinchController(LeafSystem):
             "step", ValueProducer(allocate=AbstractValue.Make(np.zeros(self._next.stop + 1)).Clone,
                                   calc=self._calc_step),
             {self._state_port.ticket(), self._frames_port.ticket(), self._enabled_port.ticket(),
-             self._setpoint_port.ticket(), self._f_d_port.ticket(), memory_ticket})
+             self._setpoint_port.ticket(), self._f_d_port.ticket(), self._line_port.ticket(),
+             memory_ticket})
         self.DeclareVectorOutputPort(
             "joint_torques", n, lambda context, output: output.SetFromVector(
                 self._step.Eval(context)[:n]),
@@ -108,13 +114,18 @@ class PinchController(LeafSystem):
         self.DeclareVectorOutputPort(
             "command", k.COMMAND_SIZE, lambda context, output: output.SetFromVector(
                 self._command_of(context)),
-            prerequisites_of_calc={self._setpoint_port.ticket(), self._f_d_port.ticket()})
+            prerequisites_of_calc={self._setpoint_port.ticket(), self._f_d_port.ticket(),
+                                   self._line_port.ticket()})
 
     def _command_of(self, context) -> np.ndarray:
         """step_kernel's command: the connected inputs, else the config's values."""
-        if not (self._setpoint_port.HasValue(context) or self._f_d_port.HasValue(context)):
+        line = self._line_port.HasValue(context)
+        if not (line or self._setpoint_port.HasValue(context) or self._f_d_port.HasValue(context)):
             return self._command
         command = self._command.copy()
+        if line:
+            command[step_kernel.CMD_LINE_GAIN] = self._line_gain
+            command[step_kernel.CMD_LINE] = self._line_port.Eval(context)
         if self._setpoint_port.HasValue(context):
             command[step_kernel.CMD_SETPOINT] = self._setpoint_port.Eval(context)
         if self._f_d_port.HasValue(context):

@@ -138,9 +138,12 @@ def tip_kinematics(q, joints, index, tip, J, p_tips) -> None:
 # ``step``'s params: [f_d, r, reference axis (3), K_v (num_v)].
 F_D, RADIUS, REFERENCE, K_V = 0, 1, slice(2, 5), 5
 # ``step``'s command, the inputs that may change at run time (docs/beyond_the_paper.md):
-# [f_d, phi*, psi*, load force (3)]: the grasp force, the rolling set-points of eq. (psiall) and a
-# force both tips add to what they apply on the object (hand frame), to carry its weight.
-CMD_F_D, CMD_SETPOINT, CMD_LOAD, COMMAND_SIZE = 0, slice(1, 3), slice(3, 6), 6
+# [f_d, phi*, psi*, load force (3), k_line, e* (3)]: the grasp force, the rolling set-points of
+# eq. (psiall), a force both tips add to what they apply on the object (hand frame), to carry its
+# weight, and the stiffness [N m/rad] and unit direction of a grasp-line set-point, the potential
+# k_line (1 - t1t2 . e*) (its forces on the tips +-k_line (I - t1t2 t1t2^T) e* / |p_t2 - p_t1|).
+CMD_F_D, CMD_SETPOINT, CMD_LOAD, CMD_LINE_GAIN, CMD_LINE = 0, slice(1, 3), slice(3, 6), 6, slice(7, 10)
+COMMAND_SIZE = 10
 NONFINITE_STATE = 5  # the status of a non-finite x (1-4: contact_frames.mirror_status)
 
 
@@ -163,15 +166,15 @@ def step(x, measured, memory, joints, index, tip, params, command, out) -> int:
 
     x = [q; v] of both fingers; measured: the contact_frames input (only its normals are used);
     memory = [phi1, phi2, psi1, psi2] at the previous step, then 1 and q there (or 0 before a
-    first step); params as ``params``; command = [f_d, phi*, psi*, load force (3)] (``CMD_*``;
-    f_d here, not params' F_D, is the one used). rates = [phi1', phi2', psi1', psi2'] = [t_y1.w_t1,
+    first step); params as ``params``; command = [f_d, phi*, psi*, load force (3), k_line, e*
+    (3)] (``CMD_*``; f_d here, not params' F_D, is the one used). rates = [phi1', phi2', psi1', psi2'] = [t_y1.w_t1,
     -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]. The rolling angles advance by the same projections of the
     tips' rotations since the previous step, w_ti dt = J_wi (q - q_previous): the displacement,
     not v dt, so that a state sampled late, twice or not at all (a hand's status stream) neither
     loses nor repeats rolling. torques = eq. (control) with eq. (psiall) on the mirror frames and
     these rolling angles, each measured from its set-point (sin(psi - psi*), sin(phi - phi*):
-    with zero set-points and zero load the torques are exactly those of eq. (control)), plus
-    J_vi^T of the load force on each tip.
+    with zero set-points, zero load and k_line = 0 the torques are exactly those of eq.
+    (control)), plus J_vi^T of the load force on each tip and of the grasp-line forces.
     """
     for value in x:
         if not np.isfinite(value):
@@ -214,11 +217,14 @@ def step(x, measured, memory, joints, index, tip, params, command, out) -> int:
     # Tip wrenches [tau; f]: finger 1 pushes along +t1t2, finger 2 along -t1t2; the rolling
     # terms -r f_d [(-1)^(i+1) t_xi sin(psi) - t_yi sin(phi)].
     wrench = np.empty(12)
+    k_line = command[CMD_LINE_GAIN] / norm
+    along = _dot(t1t2, command[CMD_LINE])
     for i in range(3):
+        line = k_line * (command[7 + i] - along * t1t2[i])  # on tip 2; minus it on tip 1
         wrench[i] = a * frames[i] + b * frames[3 + i]
-        wrench[3 + i] = f_d * t1t2[i] + command[3 + i]
+        wrench[3 + i] = f_d * t1t2[i] + command[3 + i] - line
         wrench[6 + i] = b * frames[9 + i] - a * frames[6 + i]
-        wrench[9 + i] = -f_d * t1t2[i] + command[3 + i]
+        wrench[9 + i] = -f_d * t1t2[i] + command[3 + i] + line
     for column in range(num_v):
         torque = -params[K_V + column] * x[num_v + column]
         for row in range(12):
