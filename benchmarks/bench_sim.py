@@ -1,8 +1,19 @@
 #!/usr/bin/env python
-"""Speed of the closed loop on the cube scenario, against the plant alone, and of a controller step.
+"""Speed of the closed loop on the default scenarios, against the plant alone, and of a controller
+step; with each scenario's end-of-run slip speeds and convergence.
 
-    python benchmarks/bench_sim.py [--json FILE] [--duration S] [--samples N] [--blocks B]
+    python benchmarks/bench_sim.py [--json FILE] [--duration S] [--scenarios A,B,..]
+                                   [--set KEY=VALUE ...] [--samples N] [--blocks B]
                                    [--repeats K] [--baseline hold|constant] [--profile S]
+
+Every scenario of ``--scenarios`` (default sim_cube, sim_trapezoid, sim_sphere) is run closed
+loop and plant-alone; ``--set`` overrides go to every one (e.g. ``--set plant.time_step=0 --set
+simulator.integration_scheme=implicit_euler``: the continuous plant, docs/sim_speed.md). The JSON
+has ``scenarios.<name>`` with ``closed_loop_rtf``, ``closed_loop_rtf_cpu``, ``plant_only_rtf``,
+``plant_only_rtf_cpu``, ``ratio`` (wall), ``ratio_cpu``, ``slip_speed_m_s`` (one per contact, at
+the end of the run, from the plant's state: analysis.metrics), ``converged`` (issue #2's criteria
+at the scenario's thresholds), ``final_joint_speed_max`` and ``failed_criteria``; the top-level
+keys are those of the first scenario, as before.
 
 Figures (wall time from ``time.perf_counter``; building the diagram is excluded; every run uses
 ``pinch_drake.simulation.advance``, the harness of ``simulate``: the finite-state monitor and
@@ -59,18 +70,22 @@ import sys
 import time
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput, MatrixGain
 
 from pinch_drake.diagram import build_closed_loop, make_station
 from pinch_drake.rig import resolve
+from pinch_drake.analysis.metrics import compute_metrics
 from pinch_drake.scenario import load_scenario
-from pinch_drake.simulation import advance
+from pinch_drake.simulation import advance, collect
 
-SCENARIO = "sim_cube"
+SCENARIOS = ("sim_cube", "sim_trapezoid", "sim_sphere")
 RATIO_TARGET = 0.8
 STEP_P99_TARGET_US = 50.0
+RTF_CPU_TARGET = 2.0  # issue #12: 30 sim s in at most 15 s of CPU
+SLIP_TARGET = 1e-5  # m/s, issue #12: loaded contacts at rest
+JOINT_SPEED_TARGET = 1e-4  # rad/s, issue #12
 LOG_PERIOD = 0.002  # build_closed_loop's default
 HOLD_KP = 1.0  # N m/rad, the hold baseline's joint stiffness
 BASELINES = ("hold", "constant")
@@ -109,8 +124,9 @@ def _contact_summary(logs) -> dict:
     }
 
 
-def _run(diagram, init, duration: float, logged) -> dict:
+def _run(diagram, init, duration: float, logged, config) -> dict:
     simulator = Simulator(diagram)
+    ApplySimulatorConfig(config, simulator)
     context = simulator.get_mutable_context()
     init(context)
     wall, cpu = _advance(simulator, duration)
@@ -141,9 +157,10 @@ def run_closed_loop(scenario, duration: float) -> dict:
         grab["u0"] = controller.GetOutputPort("joint_torques").Eval(
             controller.GetMyContextFromRoot(context)).copy()
 
-    run = _run(diagram, init, duration, _logger_names(diagram))
+    run = _run(diagram, init, duration, _logger_names(diagram), scenario.simulator)
     run.update(grab, diagram=diagram, controller=controller, build_s=build,
-               logged=_logger_names(diagram))
+               logged=_logger_names(diagram),
+               metrics=compute_metrics(collect(loop, run["context"], run["wall_s"])))
     return run
 
 
@@ -193,7 +210,7 @@ def run_plant_only(scenario, duration: float, baseline: str, x0: np.ndarray, u0:
     def init(context):
         plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), x0)
 
-    run = _run(diagram, init, duration, logged)
+    run = _run(diagram, init, duration, logged, scenario.simulator)
     run.update(logged=logged, build_s=build)
     return run
 
@@ -251,6 +268,7 @@ def profile_closed_loop(scenario, duration: float, top: int = 25) -> str:
     simulator = Simulator(loop.diagram)
     context = simulator.get_mutable_context()
     loop.set_initial_conditions(context)
+    ApplySimulatorConfig(scenario.simulator, simulator)
     profiler = cProfile.Profile()
     profiler.enable()
     wall, _ = _advance(simulator, duration)
@@ -280,11 +298,83 @@ def _verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
 
 
+def _rtf(run, clock="wall_s"):
+    return run["sim_time_s"] / run[clock]
+
+
+def bench_scenario(scenario, args) -> tuple[dict, dict]:
+    """Closed loop and plant-alone runs of one scenario: (its figures, the best closed run)."""
+    closed_runs, plant_runs = [], {b: [] for b in BASELINES}
+    for _ in range(args.repeats):  # interleaved, so slow spells of a shared machine hit all runs
+        closed_runs.append(run_closed_loop(scenario, args.duration))
+        first = closed_runs[0]
+        for b in BASELINES:
+            plant_runs[b].append(
+                run_plant_only(scenario, args.duration, b, first["x0"], first["u0"], first["q0"]))
+    closed = _best(closed_runs)
+    plants = {b: _best(runs) for b, runs in plant_runs.items()}
+    plant = plants[args.baseline]
+    m = closed["metrics"]
+    step = scenario.plant.time_step
+    # A continuous plant has no fixed step: us per millisecond of sim time instead.
+    per, per_name = (step, "us_per_plant_step") if step > 0 else (1e-3, "us_per_sim_ms")
+    n_steps = args.duration / per
+    figures = {
+        "closed_loop_rtf": _rtf(closed), "closed_loop_rtf_cpu": _rtf(closed, "cpu_s"),
+        "plant_only_rtf": _rtf(plant), "plant_only_rtf_cpu": _rtf(plant, "cpu_s"),
+        "ratio": _rtf(closed) / _rtf(plant), "ratio_cpu": _rtf(closed, "cpu_s") / _rtf(plant, "cpu_s"),
+        "slip_speed_m_s": m["slip_speed_m_s"], "converged": m["converged"],
+        "failed_criteria": m["failed_criteria"], "final_joint_speed_max": m["final_joint_speed_max"],
+        "final_object_speed": m["final_object_speed"], "force_error_rel": m["force_error_rel"],
+        "parallel_angle_deg": m["parallel_angle_deg"],
+        "plant_time_step_s": step, "simulator": {
+            "integration_scheme": scenario.simulator.integration_scheme,
+            "accuracy": scenario.simulator.accuracy,
+            "max_step_size": scenario.simulator.max_step_size,
+            "use_error_control": scenario.simulator.use_error_control},
+        "baselines": {
+            b: {"rtf": _rtf(r), "rtf_cpu": _rtf(r, "cpu_s"), "ratio": _rtf(closed) / _rtf(r),
+                "wall_s": r["wall_s"], "cpu_s": r["cpu_s"], "build_s": r["build_s"],
+                per_name: 1e6 * r["wall_s"] / n_steps,
+                "all_wall_s": [x["wall_s"] for x in plant_runs[b]],
+                "contact": _contact_summary(r["logs"]), "loggers": r["logged"]}
+            for b, r in plants.items()},
+        "closed_loop": {"wall_s": closed["wall_s"], "cpu_s": closed["cpu_s"],
+                        "build_s": closed["build_s"], per_name: 1e6 * closed["wall_s"] / n_steps,
+                        "all_wall_s": [x["wall_s"] for x in closed_runs],
+                        "contact": _contact_summary(closed["logs"]), "loggers": closed["logged"]},
+        "u0": closed["u0"].tolist(),
+    }
+    return figures, closed
+
+
+def _print_scenario(name: str, r: dict, baseline: str) -> None:
+    cl = r["closed_loop"]
+    print(f"  {name}: closed_loop_rtf {r['closed_loop_rtf']:.3f} (cpu {r['closed_loop_rtf_cpu']:.3f}; "
+          f"{cl['wall_s']:.1f} s wall, {cl['cpu_s']:.1f} s cpu; mean tip force "
+          f"{np.mean(cl['contact']['mean_force_N']):.2f} N)")
+    for b in BASELINES:
+        p = r["baselines"][b]
+        mark = "plant_only_rtf" if b == baseline else f"  ({b})"
+        print(f"    {mark:<17} {p['rtf']:.3f} (cpu {p['rtf_cpu']:.3f}; mean tip force "
+              f"{np.mean(p['contact']['mean_force_N']):.2f} N, in contact "
+              f"{100 * p['contact']['fraction_in_contact']:.0f}% of the run) [{b} baseline]")
+    print(f"    ratio {r['ratio']:.3f} (cpu {r['ratio_cpu']:.3f}) target >= {RATIO_TARGET:g} "
+          f"{_verdict(r['ratio'] >= RATIO_TARGET)}; slip "
+          + ", ".join(f"{v:.1e}" for v in r["slip_speed_m_s"])
+          + f" m/s; joints {r['final_joint_speed_max']:.1e} rad/s; "
+          f"{'converged' if r['converged'] else 'NOT converged: ' + ', '.join(r['failed_criteria'])}")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", metavar="FILE", help="write the figures to FILE as JSON")
-    parser.add_argument("--duration", type=float, default=2.0, metavar="S",
-                        help="sim seconds of each run (default 2.0)")
+    parser.add_argument("--duration", type=float, default=30.0, metavar="S",
+                        help="sim seconds of each run (default 30, the scenarios' own)")
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS), metavar="A,B,..",
+                        help=f"comma-separated scenarios (default {','.join(SCENARIOS)})")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a scenario override applied to every scenario (repeatable)")
     parser.add_argument("--samples", type=int, default=2000, metavar="N",
                         help="controller steps to time (default 2000)")
     parser.add_argument("--blocks", type=int, default=5, metavar="B",
@@ -295,122 +385,85 @@ def main(argv=None) -> int:
     parser.add_argument("--baseline", choices=BASELINES, default="hold",
                         help="the plant-only run that plant_only_rtf reports (default hold)")
     parser.add_argument("--profile", type=float, default=0.0, metavar="S",
-                        help="also cProfile the closed loop for S sim seconds (default: off)")
+                        help="also cProfile the first scenario's closed loop for S sim seconds")
     args = parser.parse_args(argv)
     if min(args.duration, args.samples, args.repeats, args.blocks) <= 0:
         parser.error("--duration, --samples, --blocks and --repeats must be positive")
+    names = [n for n in args.scenarios.split(",") if n]
 
     load_before = os.getloadavg()
-    scenario = load_scenario(SCENARIO)
-    closed_runs, plant_runs = [], {b: [] for b in BASELINES}
-    for _ in range(args.repeats):  # interleaved, so slow spells of a shared machine hit all runs
-        closed_runs.append(run_closed_loop(scenario, args.duration))
-        first = closed_runs[0]
-        for b in BASELINES:
-            plant_runs[b].append(
-                run_plant_only(scenario, args.duration, b, first["x0"], first["u0"], first["q0"]))
-    closed = _best(closed_runs)
-    plants = {b: _best(runs) for b, runs in plant_runs.items()}
+    per_scenario, first_closed = {}, None
+    print(f"bench_sim: {', '.join(names)}, {args.duration:g} sim s per run (best of "
+          f"{args.repeats}), overrides {args.set or 'none'}, {os.cpu_count()} CPUs, load "
+          f"{load_before[0]:.1f}", flush=True)
+    for name in names:
+        scenario = load_scenario(name, args.set)
+        per_scenario[name], closed = bench_scenario(scenario, args)
+        per_scenario[name]["loadavg_1min_after"] = os.getloadavg()[0]
+        _print_scenario(name, per_scenario[name], args.baseline)
+        first_closed = first_closed or closed
+    first_name = names[0]
+    first = per_scenario[first_name]
     # This shared machine runs the same code at twice the cost in some spells (its CPU time
     # shows it too), so the step is timed in blocks: the best block is the controller's own cost,
     # all samples pooled and every block are printed beside it.
-    blocks = [time_controller_steps(closed["controller"], closed["logs"], args.samples)
+    blocks = [time_controller_steps(first_closed["controller"], first_closed["logs"], args.samples)
               for _ in range(args.blocks)]
     steps = min(blocks, key=lambda b: b["step"]["p99"])
     pooled = _stats(np.concatenate([b["step_us"] for b in blocks]))
     load_after = os.getloadavg()
-
-    def rtf(run, clock="wall_s"):
-        return run["sim_time_s"] / run[clock]
-
-    n_steps = int(round(args.duration / scenario.plant.time_step))
-    plant = plants[args.baseline]
-    closed_rtf, plant_rtf = rtf(closed), rtf(plant)
-    ratio = closed_rtf / plant_rtf
     step = steps["step"]
     import pydrake
 
     result = {
-        "closed_loop_rtf": closed_rtf,
-        "plant_only_rtf": plant_rtf,
-        "ratio": ratio,
+        **{k: first[k] for k in ("closed_loop_rtf", "plant_only_rtf", "ratio",
+                                 "closed_loop_rtf_cpu", "plant_only_rtf_cpu", "ratio_cpu",
+                                 "baselines", "closed_loop", "u0", "plant_time_step_s")},
         "controller_step_us": {"median": step["median"], "p99": step["p99"]},
         "controller_step_all_blocks_us": {
             "pooled": pooled,
             "blocks": [{"median": b["step"]["median"], "p99": b["step"]["p99"]} for b in blocks]},
-        "targets": {"ratio_min": RATIO_TARGET, "controller_step_p99_us_max": STEP_P99_TARGET_US},
-        "pass": {"ratio": bool(ratio >= RATIO_TARGET),
-                 "controller_step_p99": bool(step["p99"] <= STEP_P99_TARGET_US)},
+        "targets": {"ratio_min": RATIO_TARGET, "controller_step_p99_us_max": STEP_P99_TARGET_US,
+                    "closed_loop_rtf_cpu_min": RTF_CPU_TARGET,
+                    "slip_speed_m_s_max": SLIP_TARGET, "joint_speed_max": JOINT_SPEED_TARGET},
+        "pass": {"ratio": bool(first["ratio"] >= RATIO_TARGET),
+                 "controller_step_p99": bool(step["p99"] <= STEP_P99_TARGET_US),
+                 **{f"{n}.{k}": ok for n, r in per_scenario.items() for k, ok in (
+                     ("closed_loop_rtf_cpu", r["closed_loop_rtf_cpu"] >= RTF_CPU_TARGET),
+                     ("ratio", r["ratio"] >= RATIO_TARGET),
+                     ("slip_speed", max(r["slip_speed_m_s"]) <= SLIP_TARGET),
+                     ("joint_speed", r["final_joint_speed_max"] <= JOINT_SPEED_TARGET),
+                     ("converged", r["converged"]))}},
         "plant_only_baseline": args.baseline,
-        "closed_loop_rtf_cpu": rtf(closed, "cpu_s"),
-        "plant_only_rtf_cpu": rtf(plant, "cpu_s"),
-        "ratio_cpu": rtf(closed, "cpu_s") / rtf(plant, "cpu_s"),
-        "baselines": {
-            b: {"rtf": rtf(r), "rtf_cpu": rtf(r, "cpu_s"), "ratio": closed_rtf / rtf(r),
-                "wall_s": r["wall_s"], "cpu_s": r["cpu_s"], "build_s": r["build_s"],
-                "us_per_plant_step": 1e6 * r["wall_s"] / n_steps,
-                "all_wall_s": [x["wall_s"] for x in plant_runs[b]],
-                "contact": _contact_summary(r["logs"]), "loggers": r["logged"]}
-            for b, r in plants.items()},
-        "closed_loop": {"wall_s": closed["wall_s"], "cpu_s": closed["cpu_s"],
-                        "build_s": closed["build_s"],
-                        "us_per_plant_step": 1e6 * closed["wall_s"] / n_steps,
-                        "all_wall_s": [x["wall_s"] for x in closed_runs],
-                        "contact": _contact_summary(closed["logs"]), "loggers": closed["logged"]},
-        "u0": closed["u0"].tolist(),
+        "scenarios": per_scenario,
         "controller_step_detail_us": {k: steps[k] for k in
                                       ("step", "joint_torques", "discrete_update", "step_cpu")},
         "controller_cached_eval_us": steps["cached_eval_us"],
         "controller_samples": steps["samples"],
         "controller_blocks": args.blocks,
         "controller_distinct_states": steps["distinct_states"],
-        "scenario": SCENARIO,
+        "scenario": first_name,
+        "overrides": args.set,
         "duration_s": args.duration,
         "repeats": args.repeats,
-        "plant_time_step_s": scenario.plant.time_step,
         "machine": {"cpu_count": os.cpu_count(),
                     "processor": platform.processor() or platform.machine(),
                     "python": platform.python_version(),
                     "drake": getattr(pydrake, "__version__", None) or _drake_version(),
                     "loadavg_1min_before_after": [load_before[0], load_after[0]]},
     }
-
-    cl = result["closed_loop"]
-    print(f"bench_sim: {SCENARIO}, {args.duration:g} sim s per run (best of {args.repeats}), plant "
-          f"step {1e3 * scenario.plant.time_step:g} ms, {os.cpu_count()} CPUs, load "
-          f"{load_before[0]:.1f} -> {load_after[0]:.1f}")
-    print(f"  closed_loop_rtf     {closed_rtf:6.3f}  ({cl['wall_s']:.2f} s wall, "
-          f"{cl['us_per_plant_step']:.0f} us/step; cpu rtf {result['closed_loop_rtf_cpu']:.3f}; "
-          f"mean tip force {np.mean(cl['contact']['mean_force_N']):.2f} N)")
-    for b in BASELINES:
-        r = result["baselines"][b]
-        mark = "plant_only_rtf" if b == args.baseline else f"  ({b})"
-        print(f"  {mark:<19} {r['rtf']:6.3f}  ({r['wall_s']:.2f} s wall, "
-              f"{r['us_per_plant_step']:.0f} us/step; cpu rtf {r['rtf_cpu']:.3f}; mean tip force "
-              f"{np.mean(r['contact']['mean_force_N']):.2f} N, in contact "
-              f"{100 * r['contact']['fraction_in_contact']:.0f}% of the run) [{b} baseline]")
-    print(f"  ratio               {ratio:6.3f}  target >= {RATIO_TARGET:g}  "
-          f"{_verdict(result['pass']['ratio'])}  (cpu-time ratio {result['ratio_cpu']:.3f}; "
-          f"vs the constant baseline {result['baselines']['constant']['ratio']:.3f})")
-    print(f"  controller_step_us  median {step['median']:.1f}, p99 {step['p99']:.1f}  "
-          f"target p99 <= {STEP_P99_TARGET_US:g}  "
-          f"{_verdict(result['pass']['controller_step_p99'])}  (joint_torques median "
-          f"{steps['joint_torques']['median']:.1f}, update "
-          f"{steps['discrete_update']['median']:.1f}; cpu p99 {steps['step_cpu']['p99']:.1f}; "
-          f"the best of {args.blocks} blocks of {steps['samples']} samples)")
-    print(f"    all {args.blocks * steps['samples']} samples: median {pooled['median']:.1f}, p99 "
-          f"{pooled['p99']:.1f}; per block p99 "
-          + ", ".join(f"{b['step']['p99']:.0f}" for b in blocks))
-    print(f"  plant-only loggers: {', '.join(plant['logged'])} "
-          "(no rolling_angles: controller state)")
-
+    print(f"  controller_step_us ({first_name}) median {step['median']:.1f}, p99 "
+          f"{step['p99']:.1f}  target p99 <= {STEP_P99_TARGET_US:g}  "
+          f"{_verdict(result['pass']['controller_step_p99'])}  (the best of {args.blocks} blocks "
+          f"of {steps['samples']} samples; pooled p99 {pooled['p99']:.1f})")
+    print(f"  load {load_before[0]:.1f} -> {load_after[0]:.1f}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result, f, indent=2)
             f.write("\n")
     if args.profile > 0:
         print()
-        print(profile_closed_loop(scenario, args.profile))
+        print(profile_closed_loop(load_scenario(first_name, args.set), args.profile))
     return 0
 
 

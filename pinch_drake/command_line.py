@@ -24,6 +24,20 @@ def add_scenario_argument(parser: argparse.ArgumentParser, default: str | None =
                              "controller.f_d=6 --set contact_frames=tactile); repeatable")
 
 
+def add_quiet_argument(parser: argparse.ArgumentParser) -> None:
+    """``--quiet``: no progress on stderr (simulation.advance: by default a bar on a terminal,
+    else a line every few seconds of wall time)."""
+    parser.add_argument("--quiet", action="store_true",
+                        help="print no progress on stderr (default: a bar on a terminal, else a "
+                             "line every few seconds of wall time)")
+
+
+def progress_argument(args) -> bool | None:
+    """The ``progress`` argument of simulate() and its callers for ``--quiet``: False (silent)
+    or None (the default progress)."""
+    return False if getattr(args, "quiet", False) else None
+
+
 def load_scenario_argument(args):
     """The scenario ``args`` name, with its ``--set`` overrides, validated."""
     from pinch_drake.scenario import load_scenario

@@ -5,8 +5,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from pinch_drake.command_line import (add_scenario_argument, check_outputs,
-                                      load_scenario_argument, positive_seconds)
+from pinch_drake.command_line import (add_quiet_argument, add_scenario_argument, check_outputs,
+                                      load_scenario_argument, positive_seconds,
+                                      progress_argument)
 from pinch_drake.output import EXIT_FAILED, write_atomically, write_json
 
 
@@ -19,6 +20,7 @@ def add_commands(sub) -> None:
     sim.add_argument("--plot", metavar="FILE", help="write the time responses (Fig. qdot)")
     sim.add_argument("--meshcat", action="store_true", help="serve the live scene on localhost")
     sim.add_argument("--html", metavar="FILE", help="write a self-contained Meshcat recording")
+    add_quiet_argument(sim)
     sim.set_defaults(run=cmd_simulate)
 
 
@@ -38,7 +40,8 @@ def cmd_simulate(args) -> int:
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()}", flush=True)
     try:
-        log = simulate(scenario, duration=args.duration, meshcat=meshcat)
+        log = simulate(scenario, duration=args.duration, meshcat=meshcat,
+                       progress=progress_argument(args))
     except SimulationError as e:
         print(f"pinch-drake: {scenario.name}: {e}; no results written", file=sys.stderr)
         return EXIT_FAILED

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from pinch_drake.hand import Hand, HandError, scenario_hand
 from pinch_drake.tactile.config import TactileConfig
@@ -24,6 +25,9 @@ from pinch_drake.resources import ResourceError, diagram_path, model_path
 OBJECT_SHAPES = ("cube", "trapezoid", "sphere", "ellipsoid", "cylinder")
 CONTACT_FRAME_SOURCES = ("truth", "tactile")
 STATION_CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar")
+# Integrators that can carry the continuous plant's stiff contact and Stribeck friction (an
+# explicit one, runge_kutta3 included, did not finish 1 s of sim_trapezoid in minutes).
+IMPLICIT_SCHEMES = ("implicit_euler", "radau1", "radau3", "velocity_implicit_euler")
 
 
 @dc.dataclass
@@ -282,7 +286,15 @@ class Scenario:
     """One runnable diagram. The plant steps at 0.1 ms while the controller runs at 1 kHz: Drake's
     SAP-family solvers regularise friction so that a stuck contact creeps at a speed proportional
     to the step and to the inverse mass (2.1 g here); at 1 ms the trapezoid's loaded contacts
-    crept at 1 mm/s and the prism was squeezed out, at 0.1 ms they creep at 0.1 mm/s."""
+    crept at 1 mm/s and the prism was squeezed out, at 0.1 ms they creep at 0.1 mm/s.
+
+    ``plant.time_step: 0`` selects Drake's continuous-time plant instead: compliant point (or
+    hydroelastic) contact with Stribeck friction, whose stuck contacts slip at most
+    ``plant.stiction_tolerance`` whatever the step, integrated by ``simulator`` (Drake's
+    SimulatorConfig: ``integration_scheme``, one of IMPLICIT_SCHEMES for that plant,
+    ``accuracy``, ``max_step_size`` [s]); docs/sim_speed.md has the measured options. With a
+    discrete plant ``simulator`` only integrates continuous controller states, if any.
+    """
 
     name: str = "sim_cube"
     object: ObjectConfig = dc.field(default_factory=ObjectConfig)
@@ -292,6 +304,7 @@ class Scenario:
             time_step=1e-4, contact_model="point", discrete_contact_approximation="lagged",
             stiction_tolerance=1e-5)
     )
+    simulator: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
     contact: ContactConfig = dc.field(default_factory=ContactConfig)
     initial: InitialConfig = dc.field(default_factory=InitialConfig)
     convergence: ConvergenceCriteria = dc.field(default_factory=ConvergenceCriteria)
@@ -325,6 +338,7 @@ class Scenario:
         self.object.validate()
         self.controller.validate(hand)
         _validate_plant(self.plant)
+        _validate_simulator(self.simulator, continuous=self.plant.time_step == 0)
         self.contact.validate()
         self.initial.validate(hand)
         self.convergence.validate()
@@ -344,14 +358,29 @@ class Scenario:
 
 def _validate_plant(p: MultibodyPlantConfig) -> None:
     """Drake's MultibodyPlantConfig, as the stations use it."""
-    require(finite_positive(p.time_step), "plant.time_step",
-            f"must be > 0 s (a discrete plant), got {p.time_step}")
+    require(finite_nonnegative(p.time_step), "plant.time_step",
+            f"must be > 0 s (a discrete plant) or 0 (continuous time), got {p.time_step}")
     require(p.discrete_contact_approximation in STATION_CONTACT_APPROXIMATIONS,
             "plant.discrete_contact_approximation",
             f"'{p.discrete_contact_approximation}' (choose from "
             f"{', '.join(STATION_CONTACT_APPROXIMATIONS)})")
     require(finite_positive(p.stiction_tolerance), "plant.stiction_tolerance",
             f"must be > 0 m/s, got {p.stiction_tolerance}")
+
+
+def _validate_simulator(c: SimulatorConfig, continuous: bool) -> None:
+    """Drake's SimulatorConfig; a continuous plant needs an implicit integrator."""
+    schemes = IMPLICIT_SCHEMES if continuous else tuple(GetIntegrationSchemes())
+    require(c.integration_scheme in schemes, "simulator.integration_scheme",
+            f"'{c.integration_scheme}' (choose from {', '.join(schemes)}"
+            + ("; plant.time_step 0 is a stiff continuous plant)" if continuous else ")"))
+    require(finite_positive(c.accuracy) and c.accuracy <= 1, "simulator.accuracy",
+            f"must be in (0, 1], got {c.accuracy}")
+    require(finite_positive(c.max_step_size), "simulator.max_step_size",
+            f"must be > 0 s, got {c.max_step_size}")
+    require(c.start_time == 0, "simulator.start_time", f"must be 0 s, got {c.start_time}")
+    require(finite_nonnegative(c.target_realtime_rate), "simulator.target_realtime_rate",
+            f"must be >= 0 (0: as fast as possible), got {c.target_realtime_rate}")
 
 
 def load_scenario(path_or_name, overrides=()) -> Scenario:

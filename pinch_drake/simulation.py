@@ -8,13 +8,18 @@ import time
 
 import numpy as np
 from pydrake.geometry import Meshcat
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, EventStatus
 
 from pinch_drake.control import PinchController
 from pinch_drake.diagram import ClosedLoop, build_closed_loop
 from pinch_drake.rig import Rig, resolve
 from pinch_drake.scenario import Scenario, perturbed
+
+
+PROGRESS_PERIOD_S = 5.0  # wall seconds between progress lines
+PROGRESS_PREFIX = "  t = "  # every progress line starts with it (tests filter them by it)
+_CHUNK_S = 0.05  # sim seconds per AdvanceTo, so that a slow run still reports every few seconds
 
 
 class SimulationError(RuntimeError):
@@ -57,8 +62,10 @@ def _finite_state_monitor(diagram: Diagram):
 
 
 def make_simulator(loop: ClosedLoop) -> Simulator:
-    """A Simulator of the closed loop, the station in the scenario's initial grasp."""
+    """A Simulator of the closed loop, the station in the scenario's initial grasp, configured
+    by ``scenario.simulator`` (integrator, accuracy, largest step)."""
     simulator = Simulator(loop.diagram)
+    ApplySimulatorConfig(loop.rig.scenario.simulator, simulator)
     loop.set_initial_conditions(simulator.get_mutable_context())
     return simulator
 
@@ -87,17 +94,20 @@ def simulate(scenario: Scenario, duration: float | None = None, meshcat: Meshcat
 def advance(simulator: Simulator, duration: float, progress: bool | None = None) -> float:
     """Runs a closed-loop simulator to t = duration; returns the wall time [s].
 
-    A non-finite plant state or a failed contact solve raises SimulationError.
+    Progress (``progress`` None or True; False: silent): a tqdm bar when stderr is a terminal,
+    else a line on stderr every PROGRESS_PERIOD_S of wall time (ProgressLines). A non-finite
+    plant state or a failed contact solve raises SimulationError.
     """
     simulator.set_monitor(_finite_state_monitor(simulator.get_system()))
     context = simulator.get_context()
-    show = sys.stderr.isatty() if progress is None else progress
-    bar = _progress_bar(duration, show)
+    show = progress is None or progress
+    bar = _progress_bar(duration) if show and sys.stderr.isatty() else ProgressLines(duration,
+                                                                                     show)
     start = time.perf_counter()
     try:
         simulator.Initialize()
         while context.get_time() < duration:
-            simulator.AdvanceTo(min(duration, context.get_time() + 0.1))
+            simulator.AdvanceTo(min(duration, context.get_time() + _CHUNK_S))
             bar.update(context.get_time() - bar.n)
     except (RuntimeError, ValueError, SystemExit) as e:
         # An exception raised in a Python cache-entry callback that Drake calls (e.g. a C++
@@ -126,8 +136,37 @@ def collect(loop: ClosedLoop, context, wall_time_s: float) -> SimulationLog:
     return SimulationLog(loop.rig, t, signals, wall_time_s, loop.station.kind, plant)
 
 
-def _progress_bar(duration: float, show: bool):
+class ProgressLines:
+    """Progress for a stderr that is not a terminal (a log file, a pipe, a CI job): every
+    ``period`` [s] of wall time, one line ``  t = 12.0/30.0 sim s, wall 24 s, ETA 36 s (0.50 x
+    real time)`` on stderr; nothing for a run shorter than ``period``, or with ``show`` False.
+    The same ``update(increment)``, ``n`` and ``close()`` as the tqdm bar it stands in for."""
+
+    def __init__(self, total: float, show: bool = True, period: float | None = None,
+                 clock=time.perf_counter):
+        self.total, self.n, self._show, self._clock = total, 0.0, show, clock
+        self._period = PROGRESS_PERIOD_S if period is None else period
+        self._start = clock()
+        self._next = self._start + self._period
+
+    def update(self, increment: float) -> None:
+        self.n += increment
+        now = self._clock()
+        if not self._show or now < self._next:
+            return
+        self._next = now + self._period
+        wall = now - self._start
+        rate = self.n / wall if wall > 0 else 0.0
+        eta = f"{(self.total - self.n) / rate:.0f} s" if rate > 0 else "?"
+        print(f"{PROGRESS_PREFIX}{self.n:.1f}/{self.total:.1f} sim s, wall {wall:.0f} s, ETA "
+              f"{eta} ({rate:.2f} x real time)", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
+def _progress_bar(duration: float):
     from tqdm import tqdm
 
-    return tqdm(total=duration, unit="sim s", disable=not show,
+    return tqdm(total=duration, unit="sim s",
                 bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")

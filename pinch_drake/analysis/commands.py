@@ -6,8 +6,9 @@ import sys
 
 import numpy as np
 
-from pinch_drake.command_line import (add_scenario_argument, check_outputs,
-                                      load_scenario_argument, positive_number, positive_seconds)
+from pinch_drake.command_line import (add_quiet_argument, add_scenario_argument, check_outputs,
+                                      load_scenario_argument, positive_number, positive_seconds,
+                                      progress_argument)
 from pinch_drake.output import EXIT_FAILED, UserError, write_atomically, write_json
 
 
@@ -44,7 +45,8 @@ def cmd_verify_passivity(args) -> int:
     scenario = load_scenario_argument(args)
     check_outputs(args)
     try:
-        result = verify_passivity(scenario, args.station, args.duration)
+        result = verify_passivity(scenario, args.station, args.duration,
+                                  progress=progress_argument(args))
     except SimulationError as e:
         print(f"FAIL: {scenario.name} on the {args.station} station: {e}; no results written",
               file=sys.stderr)
@@ -81,7 +83,8 @@ def cmd_frame_error(args) -> int:
     results = []
     try:
         for run in (baseline, perturbed):
-            results.append(verify_passivity(run, args.station, args.duration))
+            results.append(verify_passivity(run, args.station, args.duration,
+                                            progress=progress_argument(args)))
     except SimulationError as e:
         print(f"FAIL: {scenario.name}: {e}; no results written", file=sys.stderr)
         return EXIT_FAILED
@@ -184,7 +187,8 @@ def cmd_perturbation(args) -> int:
         raise UserError(f"--duration: must reach past the last pulse's start "
                         f"({config.pulses[-1].start:g} s), got {args.duration}")
     try:
-        result = run_perturbation(scenario, config, args.duration, where=where)
+        result = run_perturbation(scenario, config, args.duration, where=where,
+                                  progress=progress_argument(args))
     except SimulationError as e:
         print(f"FAIL: {scenario.name}: {e}; no results written", file=sys.stderr)
         return EXIT_FAILED
@@ -234,7 +238,7 @@ def cmd_payload(args) -> int:
                            max_drop=1e-3 * args.max_drop, tolerance=args.tolerance,
                            finger_gravity=args.finger_gravity)
     try:
-        result = run_payload(scenario, list(args.fd), config)
+        result = run_payload(scenario, list(args.fd), config, progress=progress_argument(args))
     except SimulationError as e:
         print(f"FAIL: {scenario.name}: the gravity-free grasp: {e}; no results written",
               file=sys.stderr)
@@ -255,6 +259,7 @@ def add_commands(subparsers) -> None:
                         help="simulated seconds (default: the scenario's)")
     verify.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     verify.add_argument("--plot", metavar="FILE", help="plot V, W, e(t) and the equilibrium")
+    add_quiet_argument(verify)
     verify.set_defaults(run=cmd_verify_passivity)
 
     experiment = subparsers.add_parser("experiment", help="the paper's experiments")
@@ -272,6 +277,7 @@ def add_commands(subparsers) -> None:
     frame_error.add_argument("--duration", type=positive_seconds, help="simulated seconds per run")
     frame_error.add_argument("--json", metavar="FILE", help="write both runs' figures as JSON")
     frame_error.add_argument("--plot", metavar="FILE", help="draw the two equilibria overlaid")
+    add_quiet_argument(frame_error)
     frame_error.set_defaults(run=cmd_frame_error)
 
     perturbation = experiments.add_parser(
@@ -295,6 +301,7 @@ def add_commands(subparsers) -> None:
     perturbation.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     perturbation.add_argument("--plot", metavar="FILE",
                               help="plot the joint velocities with the pushes marked")
+    add_quiet_argument(perturbation)
     perturbation.set_defaults(run=cmd_perturbation)
 
     payload = experiments.add_parser(
@@ -318,4 +325,5 @@ def add_commands(subparsers) -> None:
                          help="let gravity pull on the fingers too (default: the hand carries "
                               "their weight; eq. sys1 has no gravity term)")
     payload.add_argument("--json", metavar="FILE", help="write every trial's figures as JSON")
+    add_quiet_argument(payload)
     payload.set_defaults(run=cmd_payload)

@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from pinch_drake.command_line import check_outputs
+from pinch_drake.command_line import add_quiet_argument, check_outputs
 from pinch_drake.output import (EXIT_FAILED, UserError, check_writable_folder, write_atomically,
                                 write_json)
 
@@ -73,7 +73,7 @@ def cmd_reproduce(args) -> int:
            "started_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M"),
            "cpu": cpu_name(), "commit": _commit(), "load_average_start": list(load_start)}
     try:
-        reproduction.run(progress=sys.stderr.isatty())
+        reproduction.run(progress=sys.stderr.isatty() and not args.quiet)
     except SimulationError as e:
         print(f"pinch-drake: reproduce: {e}; {RESULTS_FILE} not written", file=sys.stderr)
         return EXIT_FAILED
@@ -101,4 +101,5 @@ def add_commands(subparsers) -> None:
                    help="retrain the pose networks from freshly rendered presses (default of the "
                         "full run, ~25 min) or score the shipped ones (default with --quick)")
     p.add_argument("--json", metavar="FILE", help="write every measured figure as JSON")
+    add_quiet_argument(p)
     p.set_defaults(run=cmd_reproduce)

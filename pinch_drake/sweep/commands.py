@@ -8,7 +8,7 @@ import os
 import sys
 from pathlib import Path
 
-from pinch_drake.command_line import check_outputs
+from pinch_drake.command_line import add_quiet_argument, check_outputs, progress_argument
 from pinch_drake.output import EXIT_FAILED, UserError, write_atomically, write_json
 
 MAX_RUNS = 100_000  # a spec beyond this is refused before it is expanded (--max-runs)
@@ -71,7 +71,8 @@ def _run_locked(args, spec_path, spec, base, out: Path, tasks, workers: int, whe
     write_atomically(str(out / "spec.yaml"), lambda tmp: Path(tmp).write_text(
         spec_path.read_text()))
     try:
-        done = run_sweep(tasks, out, workers, args.scheduler)
+        done = run_sweep(tasks, out, workers, args.scheduler,
+                         progress=progress_argument(args))
     except KeyboardInterrupt:
         saved = len(RunStore(out).finished() & {t.run_id for t in tasks})
         print(f"pinch-drake: sweep interrupted: {saved} of {len(tasks)} runs saved in {out}; "
@@ -116,4 +117,5 @@ def add_commands(sub) -> None:
     p.add_argument("--max-runs", type=int, default=MAX_RUNS, metavar="N",
                    help=f"refuse a spec that makes more runs than this (default {MAX_RUNS})")
     p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
+    add_quiet_argument(p)
     p.set_defaults(run=cmd_sweep)
