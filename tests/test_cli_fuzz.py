@@ -27,6 +27,7 @@ from hypothesis import strategies as st
 from pinch_drake.cli import make_parser, main
 from pinch_drake.resources import diagram_path
 from pinch_drake.scenario import Scenario
+from pinch_drake.simulation import PROGRESS_PREFIX
 
 FUZZ_CASES = int(os.environ.get("PINCH_DRAKE_FUZZ_CASES", "500"))
 CASE_TIMEOUT_S = 120
@@ -244,7 +245,8 @@ def test_every_command_runs_or_stops_in_one_line(tmp_path_factory, data):
         for s, handler in handlers.items():
             signal.signal(s, handler)
     stderr = err.getvalue()
-    lines = [line for line in stderr.strip().splitlines() if not line.startswith("  t = ")]
+    lines = [line for line in stderr.strip().splitlines()
+             if not line.startswith(PROGRESS_PREFIX)]
     assert "Traceback" not in stderr, (argv, stderr)
     assert " failed: " not in stderr or "--debug shows where" not in stderr, (argv, stderr)
     assert code in (0, 1, 2), (argv, code, stderr)
