@@ -217,7 +217,7 @@ def test_bad_pulses_are_one_line_errors(capsys, pulses, field):
 
 
 def test_bad_perturbation_options_are_one_line_errors(capsys, tmp_path):
-    assert "--recovery-timeout: needs a finite duration > 0 s" in user_error(
+    assert "--recovery-timeout: needs a duration > 0 s" in user_error(
         capsys, "experiment", "perturbation", "--recovery-timeout", "-1")
     assert "pulses[1].start" in user_error(
         capsys, "experiment", "perturbation", "--pulses", "1:2:0.5", "1.2:1:0.1")
