@@ -43,6 +43,9 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=424242)
     parser.add_argument("--json", metavar="FILE")
     parser.add_argument("--save-dir", metavar="DIR", help="keep both networks' .pt there")
+    parser.add_argument("--arms", nargs="+", default=["plain", "augmented"],
+                        choices=["plain", "augmented"])
+    parser.add_argument("--zoom", type=float, default=None, help="Randomiser.zoom override")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     start, cpu_start, load_before = time.perf_counter(), time.process_time(), os.getloadavg()
@@ -52,9 +55,13 @@ def main(argv=None) -> int:
     config = dc.replace(shipped.config, max_minutes=args.minutes, max_epochs=1000,
                         patience=1000)  # the budget is the time, the same for both
     figures = {"sensor": args.sensor, "samples": args.samples, "minutes": args.minutes,
-               "seed": args.seed, "augment": Randomiser().to_dict(), "runs": {}}
+               "seed": args.seed, "runs": {}}
     margin = TactileConfig().range_margin
-    for name, augment in (("plain", None), ("augmented", Randomiser())):
+    randomiser = Randomiser() if args.zoom is None else Randomiser(zoom=args.zoom)
+    figures["augment"] = randomiser.to_dict()
+    for name, augment in (("plain", None), ("augmented", randomiser)):
+        if name not in args.arms:
+            continue
         data = collect(args.sensor, args.samples, int(data_config["seed"]), shipped.ranges,
                        render, augment=augment)
         t0 = time.process_time()
@@ -77,7 +84,7 @@ def main(argv=None) -> int:
         print(f"{name}: {run['epochs']} epochs in {run['train_wall_s']:.0f} s wall, "
               f"{run['train_cpu_s']:.0f} s CPU", flush=True)
     ratio = {}
-    for cname in conditions():
+    for cname in conditions() if len(figures["runs"]) == 2 else ():
         p, a = (figures["runs"][k]["conditions"][cname]["mae"] for k in ("plain", "augmented"))
         ratio[cname] = {k: p[k] / a[k] for k in p}
     figures["plain_over_augmented"] = ratio

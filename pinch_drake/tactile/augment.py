@@ -77,7 +77,10 @@ class Randomiser:
     """Domain randomisation: each frame gets a uniform random draw of every alteration in
     [-max, max] (brightness and contrast: [1 - max, 1 + max]; noise and blur: [0, max]).
     Shifts are in raw pixels (processed pixels x the frame's scale). The defaults cover the
-    robustness suite's conditions with some room."""
+    robustness suite's conditions with some room. ``zoom`` is off by default: a press in the
+    kinematic renderer moves the markers like a zoom, so a random zoom hides the depth
+    (measured, bench_tactile_augment.py: zoom 3 % gave z 0.160 mm clean against 0.030
+    without augmentation)."""
 
     shift_px: float = 5.0
     roll_deg: float = 3.0
@@ -85,7 +88,7 @@ class Randomiser:
     brightness: float = 0.2
     contrast: float = 0.15
     blur_sigma: float = 2.5
-    zoom: float = 0.03
+    zoom: float = 0.0
     marker_px: int = 1
 
     def __call__(self, frame: np.ndarray, rng: np.random.Generator) -> np.ndarray:
