@@ -1,7 +1,8 @@
 """The equilibrium conditions of section "Controller for stable pinching", over a logged run.
 
 (1) t1t2 parallel to c1c2; (2) contact forces of magnitude f_d; (3) psi = beta_psi, phi = beta_phi
-with sin(beta_psi) = t_yi . t1t2 and sin(beta_phi) = (-1)^(i+1) t_xi . t1t2.
+with sin(beta_psi) = t_yi . t1t2 and sin(beta_phi) = (-1)^(i+1) t_xi . t1t2. With rolling
+set-points (docs/beyond_the_paper.md) condition 3 is psi - psi* = beta_psi, phi - phi* = beta_phi.
 """
 
 from __future__ import annotations
@@ -40,8 +41,18 @@ class EquilibriumSeries:
     beta_residual_phi_deg: np.ndarray
 
 
-def equilibrium_series(signals: dict, f_d: float, hand: Hand) -> EquilibriumSeries:
-    """Evaluates the three conditions on logged signals of a closed-loop run of ``hand``."""
+def rolling_setpoints(signals: dict, rolling_setpoint=(0.0, 0.0)) -> np.ndarray:
+    """[phi*; psi*] (2 x T or 2 x 1): the controller's logged command (``controller_command``,
+    PinchController's ``command`` output) where a run logged it, else ``rolling_setpoint``."""
+    if "controller_command" in signals:
+        return signals["controller_command"][1:3]
+    return np.asarray(rolling_setpoint, dtype=float).reshape(2, 1)
+
+
+def equilibrium_series(signals: dict, f_d: float, hand: Hand,
+                       rolling_setpoint=(0.0, 0.0)) -> EquilibriumSeries:
+    """Evaluates the three conditions on logged signals of a closed-loop run of ``hand``, with
+    the rolling set-points of ``rolling_setpoints``."""
     p_t = tip_positions(signals["finger_state"], hand)
     t1t2 = _unit(p_t[3:] - p_t[:3])
     c = signals["contact_points"]
@@ -59,7 +70,8 @@ def equilibrium_series(signals: dict, f_d: float, hand: Hand) -> EquilibriumSeri
     t_x = (frames[0:3], frames[6:9])
     t_y = (frames[3:6], frames[9:12])
     phi1, phi2, psi1, psi2 = signals["rolling_angles"]
-    psi, phi = psi1 - psi2, phi2 - phi1  # eq. (psiall)
+    setpoint = rolling_setpoints(signals, rolling_setpoint)
+    psi, phi = psi1 - psi2 - setpoint[1], phi2 - phi1 - setpoint[0]  # eq. (psiall), less psi*, phi*
     res_psi = np.zeros_like(psi)
     res_phi = np.zeros_like(phi)
     for i, sign in ((0, 1.0), (1, -1.0)):  # (-1)^(i+1) for fingers 1 and 2

@@ -27,7 +27,7 @@ def criteria(log: SimulationLog, eq=None) -> dict[str, np.ndarray]:
     """Per criterion of the scenario's ``convergence`` block: does it hold at each sample?"""
     c = log.scenario.convergence
     eq = eq or equilibrium_series(log.signals, log.scenario.controller.f_d,
-                                  log.rig.hand)
+                                  log.rig.hand, log.scenario.controller.rolling_setpoint)
     joint_speed = np.max(np.abs(_joint_velocities(log)), axis=0)
     w, v = log.signals["object_velocity"][:3], log.signals["object_velocity"][3:]
     return {
@@ -174,7 +174,8 @@ def settle_time(t: np.ndarray, met: np.ndarray) -> float | None:
 
 def compute_metrics(log: SimulationLog) -> dict:
     """The JSON figures of issue #2 (names are a contract)."""
-    eq = equilibrium_series(log.signals, log.scenario.controller.f_d, log.rig.hand)
+    eq = equilibrium_series(log.signals, log.scenario.controller.f_d, log.rig.hand,
+                            log.scenario.controller.rolling_setpoint)
     each = criteria(log, eq)
     met = np.logical_and.reduce(list(each.values()))
     start = 1  # the first sample precedes the first contact solve

@@ -1,7 +1,8 @@
 """The passivity check of the paper's appendix on a logged run: dV/dt + W = 0, with W >= 0.
 
 V and W are those of docs/DESIGN.md and ``storage``: V = 1/2 x'^T M_s x' + f_d |p_t2 - p_t1|
-+ r f_d (1 - cos phi + 1 - cos psi), W = sum_j k_vj q_j'^2 + sum_i K_s (c1c2 . w_rel_i)^2, and
++ r f_d (1 - cos phi + 1 - cos psi) (phi - phi*, psi - psi* with constant rolling set-points
+``controller.rolling_setpoint``, docs/beyond_the_paper.md), W = sum_j k_vj q_j'^2 + sum_i K_s (c1c2 . w_rel_i)^2, and
 the energy-balance residual e(t) = V(t) - V(0) + int_0^t W. On the reference station (rigid
 rolling, continuous-time controller) e = 0 up to integration error. On the sim station the tips
 are compliant: they store elastic energy E_c that V leaves out (``storage``), and what remains,
@@ -93,7 +94,8 @@ def check_passivity(log: SimulationLog, linearization=None) -> PassivityResult:
     """
     scenario, kind = log.scenario, log.station_kind
     energy = energy_series(log)
-    eq = equilibrium_series(log.signals, scenario.controller.f_d, log.rig.hand)
+    eq = equilibrium_series(log.signals, scenario.controller.f_d, log.rig.hand,
+                            scenario.controller.rolling_setpoint)
     V0 = float(energy.V[0])
     dVdt = np.diff(energy.V) / np.diff(energy.t)
     stored = energy.V + energy.contact_elastic  # what the balance conserves but for W and D_c
@@ -114,6 +116,7 @@ def check_passivity(log: SimulationLog, linearization=None) -> PassivityResult:
         "zero_eigs": None if linearization is None else linearization.zero_eigs,
         "equilibrium_manifold_dim": None if linearization is None else linearization.manifold_dim,
         "equilibrium": figures,
+        "rolling_setpoint": list(scenario.controller.rolling_setpoint),
         "final_joint_speed_max": float(np.abs(
             log.signals["finger_state"][log.signals["finger_state"].shape[0] // 2:, -1]).max()),
         "linearization_residual": (None if linearization is None

@@ -1,6 +1,8 @@
 """The storage function V and dissipation W of the paper's appendix, on a logged sim run.
 
 V = 1/2 x'^T M_s x' + f_d |p_t2 - p_t1| + r f_d (1 - cos phi + 1 - cos psi)
+(with rolling set-points, docs/beyond_the_paper.md: cos(phi - phi*) and cos(psi - psi*); with a
+grasp-line set-point e*, plus k_line (1 - t1t2 . e*))
 W = sum_j k_vj q_j'^2 (+ the spin friction and contact losses of the sim station)
 
 In the sim station the contact is compliant: the tips penetrate the object by delta_i = -d_i and
@@ -12,7 +14,7 @@ store elastic energy V leaves out. For point contact that energy is 1/2 k delta_
 from __future__ import annotations
 
 import numpy as np
-from pinch_drake.analysis.equilibrium import tip_positions
+from pinch_drake.analysis.equilibrium import rolling_setpoints, tip_positions
 from pinch_drake.simulation import SimulationLog
 from pinch_drake.station.sim import RIGID_POINT_STIFFNESS
 
@@ -32,13 +34,20 @@ def kinetic_energy(log: SimulationLog) -> np.ndarray:
 
 
 def storage_function(log: SimulationLog) -> np.ndarray:
-    """V(t) of the appendix along the logged run."""
+    """V(t) of the appendix along the logged run, with the run's set-points (the logged
+    ``controller_command`` where there is one, else the scenario's ``controller``)."""
     c = log.scenario.controller
     p_t = tip_positions(log.signals["finger_state"], log.rig.hand)
     phi1, phi2, psi1, psi2 = log.signals["rolling_angles"]
-    phi, psi = phi2 - phi1, psi1 - psi2
-    potential = (c.f_d * np.linalg.norm(p_t[3:] - p_t[:3], axis=0)
-                 + c.r * c.f_d * (2.0 - np.cos(phi) - np.cos(psi)))
+    setpoint = rolling_setpoints(log.signals, c.rolling_setpoint)
+    phi, psi = phi2 - phi1 - setpoint[0], psi1 - psi2 - setpoint[1]
+    command = log.signals.get("controller_command")
+    f_d = c.f_d if command is None else command[0]
+    d = p_t[3:] - p_t[:3]
+    distance = np.linalg.norm(d, axis=0)
+    potential = f_d * distance + c.r * f_d * (2.0 - np.cos(phi) - np.cos(psi))
+    if command is not None:  # the grasp-line set-point's k_line (1 - t1t2 . e*)
+        potential = potential + command[6] * (1.0 - np.sum(d * command[7:10], axis=0) / distance)
     return kinetic_energy(log) + potential
 
 
