@@ -111,8 +111,20 @@ def test_gravity_compensation_cancels_the_fingers_potential_gradient(kin):
         np.testing.assert_allclose(delta, grad, atol=1e-7)
 
 
+def _at_contact(kin, q, frames, forces):
+    """Torques of force F_i applied at tip i's contact point p_ti + r n_zi (n_zi the measured
+    normal): J_vi^T F_i + J_wi^T (r n_zi x F_i), with finite-difference Jacobians."""
+    out = []
+    for i, F in enumerate(forces):
+        J_v, J_w = kin.jacobians(q, i)
+        n = np.cross(frames[6 * i:6 * i + 3], frames[6 * i + 3:6 * i + 6])
+        out.append(J_v.T @ F + J_w.T @ (CONFIG.r * np.cross(n, F)))
+    return np.concatenate(out)
+
+
 def test_load_mass_adds_half_the_weight_to_each_tip_force(kin):
-    """load_mass m: each finger adds J_vi^T (-m g / 2), g = [0, 0, -9.81], the tips pushing up."""
+    """load_mass m: each finger adds -m g / 2 (g = [0, 0, -9.81], the tips pushing up) at its
+    contact point, so that the rolling term need not react its moment about the tip centre."""
     m = 0.05
     loaded = PinchController(_config(load_mass=m), HAND)
     plain = PinchController(CONFIG, HAND)
@@ -120,16 +132,17 @@ def test_load_mass_adds_half_the_weight_to_each_tip_force(kin):
     q, v, frames, rolling = random_case(kin, rng)
     delta = torques(loaded, q, v, frames, rolling) - torques(plain, q, v, frames, rolling)
     lift = np.array([0.0, 0.0, 0.5 * m * 9.81])
-    expected = np.concatenate([kin.jacobians(q, i)[0].T @ lift for i in range(2)])
-    np.testing.assert_allclose(delta, expected, atol=1e-8)
+    np.testing.assert_allclose(delta, _at_contact(kin, q, frames, [lift, lift]), atol=1e-8)
 
 
-def test_grasp_line_term_is_the_gradient_of_its_potential(controller, kin):
-    """With grasp_line e*, the added torques' power on any joint motion is -d/dt of
-    k (1 - t1t2 . e*), k = orientation_stiffness, differenced along the motion."""
+def test_grasp_line_term_turns_the_grasp_line_towards_e_star(controller, kin):
+    """With grasp_line e*: the forces -F, +F on tips 1, 2 at their contact points, F = k (I -
+    t1t2 t1t2^T) e* / |d|, k = orientation_stiffness, d = p_t2 - p_t1: the negative gradient of
+    k (1 - t1t2 . e*) with respect to p_t2 (checked by finite differences), so its power on a
+    motion of the tip centres alone is -d/dt of that potential."""
     rng = np.random.default_rng(26)
     k = CONFIG.orientation_stiffness
-    h = 1e-6
+    h = 1e-7
     for _ in range(10):
         q, v, frames, rolling = random_case(kin, rng)
         e = rng.normal(size=3)
@@ -139,11 +152,12 @@ def test_grasp_line_term_is_the_gradient_of_its_potential(controller, kin):
         controller.GetInputPort("grasp_line").FixValue(context, e)
         delta = (controller.GetOutputPort("joint_torques").Eval(context)
                  - torques(controller, q, rest, frames, rolling))
+        d = kin.position(q, 1) - kin.position(q, 0)
 
-        def potential(s):
-            d = kin.position(q + s * v, 1) - kin.position(q + s * v, 0)
+        def potential(d):
             return k * (1.0 - d @ e / np.linalg.norm(d))
 
-        rate = (potential(h) - potential(-h)) / (2 * h)
-        assert delta @ v == pytest.approx(-rate, rel=1e-5, abs=1e-9)
+        F = -np.array([(potential(d + h * u) - potential(d - h * u)) / (2 * h)
+                       for u in np.eye(3)])
+        np.testing.assert_allclose(delta, _at_contact(kin, q, frames, [-F, F]), atol=1e-7)
         assert controller.GetOutputPort("command").Eval(context)[6] == k

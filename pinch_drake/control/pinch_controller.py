@@ -43,7 +43,8 @@ class PinchController(LeafSystem):
     ``config.f_d``) replaces the grasp force at run time (a SlipAdaptiveForce). With
     ``config.gravity_compensation`` the torques add -tau_g(q) of the controller's own plant
     (MultibodyPlant.CalcGravityGeneralizedForces), and with ``config.load_mass`` m each tip adds
-    -m g / 2 to the force it applies, carrying the object's weight. Optional input ``grasp_line``
+    -m g / 2 to the force it applies, carrying the object's weight (at the contact point p_t +
+    r n_z, as the grasp-line forces: step_kernel). Optional input ``grasp_line``
     e* (a unit vector, hand frame; an ObjectOrientationController) adds the potential
     ``config.orientation_stiffness`` (1 - t1t2 . e*), which turns the grasp line, and with it the
     object, towards e* (unconnected: no such term). Output ``command`` gives step_kernel's

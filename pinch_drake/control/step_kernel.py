@@ -174,7 +174,8 @@ def step(x, measured, memory, joints, index, tip, params, command, out) -> int:
     loses nor repeats rolling. torques = eq. (control) with eq. (psiall) on the mirror frames and
     these rolling angles, each measured from its set-point (sin(psi - psi*), sin(phi - phi*):
     with zero set-points, zero load and k_line = 0 the torques are exactly those of eq.
-    (control)), plus J_vi^T of the load force on each tip and of the grasp-line forces.
+    (control)), plus the load force on each tip and the grasp-line forces, applied at the
+    contact points p_ti + r n_zi (J_vi^T F + J_wi^T (r n_zi x F), n_zi the measured normals).
     """
     for value in x:
         if not np.isfinite(value):
@@ -219,12 +220,24 @@ def step(x, measured, memory, joints, index, tip, params, command, out) -> int:
     wrench = np.empty(12)
     k_line = command[CMD_LINE_GAIN] / norm
     along = _dot(t1t2, command[CMD_LINE])
+    added = np.empty(6)  # the load and line forces on tips 1 and 2
     for i in range(3):
         line = k_line * (command[7 + i] - along * t1t2[i])  # on tip 2; minus it on tip 1
+        added[i] = command[3 + i] - line
+        added[3 + i] = command[3 + i] + line
         wrench[i] = a * frames[i] + b * frames[3 + i]
-        wrench[3 + i] = f_d * t1t2[i] + command[3 + i] - line
+        wrench[3 + i] = f_d * t1t2[i] + added[i]
         wrench[6 + i] = b * frames[9 + i] - a * frames[6 + i]
-        wrench[9 + i] = -f_d * t1t2[i] + command[3 + i] + line
+        wrench[9 + i] = -f_d * t1t2[i] + added[3 + i]
+    if command[CMD_LINE_GAIN] != 0.0 or command[3] != 0.0 or command[4] != 0.0 or command[5] != 0.0:
+        # applied at the contact point p_t + r n_z, not at the tip centre: the moment r n_z x F,
+        # so that the rolling term need not react it (docs/beyond_the_paper.md)
+        for k in range(2):
+            n = cross3((frames[6 * k], frames[6 * k + 1], frames[6 * k + 2]),
+                       (frames[6 * k + 3], frames[6 * k + 4], frames[6 * k + 5]))
+            m = cross3(n, (added[3 * k], added[3 * k + 1], added[3 * k + 2]))
+            for i in range(3):
+                wrench[6 * k + i] += r * m[i]
     for column in range(num_v):
         torque = -params[K_V + column] * x[num_v + column]
         for row in range(12):
