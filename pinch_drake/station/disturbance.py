@@ -22,26 +22,6 @@ _EDGE_TOLERANCE = 1e-9  # s, so that an edge on the grid is not missed by round-
 _FORCE_LIST = AbstractValue.Make([ExternallyAppliedSpatialForce()])
 
 
-class SpatialForceSum(LeafSystem):
-    """Concatenates ExternallyAppliedSpatialForce lists: one abstract input per name in
-    ``inputs``, output ``spatial_forces``. An input left unconnected adds nothing, so a station can
-    export one that only a sim experiment connects."""
-
-    def __init__(self, inputs: tuple[str, ...]):
-        super().__init__()
-        self._inputs = [self.DeclareAbstractInputPort(name, _FORCE_LIST.Clone()) for name in inputs]
-        self.DeclareAbstractOutputPort(
-            "spatial_forces", _FORCE_LIST.Clone, self._calc,
-            prerequisites_of_calc={port.ticket() for port in self._inputs})
-
-    def _calc(self, context, output) -> None:
-        forces = []
-        for port in self._inputs:
-            if port.HasValue(context):
-                forces += port.Eval(context)
-        output.set_value(forces)
-
-
 class ForcePulses(LeafSystem):
     """Rectangular force pulses (scenario.PulseConfig) on bodies of a plant.
 

@@ -8,7 +8,8 @@ from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMate
                               AddRigidHydroelasticProperties, ProximityProperties, RoleAssign)
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction
+from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction,
+                                     ExternallyAppliedSpatialForceMultiplexer)
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, ZeroOrderHold
@@ -19,7 +20,6 @@ from pinch_drake.rig import Rig
 from pinch_drake.scenario import ContactConfig, Scenario, ScenarioError, object_model_file
 from pinch_drake.station import Station, cheat_ports
 from pinch_drake.station.contact_truth import ContactTruth
-from pinch_drake.station.disturbance import SpatialForceSum
 from pinch_drake.station.joint_mode import JointModeDriver
 from pinch_drake.station.spin_friction import SpinFriction
 
@@ -145,10 +145,14 @@ def make_sim_station(rig: Rig) -> Station:
     ``fingers.position_commanded`` (control.modes, JointModeDriver); cheats:
     ``contact_truth.contact_frames``, ``.contact_forces``, ``.contact_points``,
     ``.signed_distance``, ``.contact_normal_forces``, ``plant_state``, ``contact_results``,
-    ``query_object``, and the input ``disturbance.applied_spatial_force`` (external forces on any
-    body, e.g. station.disturbance.ForcePulses; unconnected: none). Raises ScenarioError if the
-    object is not one convex body (its mesh would otherwise be replaced by its convex hull
-    without a word).
+    ``query_object``, and, for a scenario with ``perturbation.pulses``, the input
+    ``disturbance.applied_spatial_force`` (external forces on any body, e.g.
+    station.disturbance.ForcePulses). Raises ScenarioError if the object is not one convex body
+    (its mesh would otherwise be replaced by its convex hull without a word).
+
+    No Python system runs at the plant's rate: the plant's inputs come from C++ systems (gains,
+    Drake's force multiplexer) and from holds the Python systems update at 1 kHz (the Python
+    force sum that stood in the multiplexer's place ran on every 0.1 ms step).
     """
     scenario, hand = rig.scenario, rig.hand
     rig.object_model  # noqa: B018 (raises ScenarioError unless the object is one convex body)
@@ -181,10 +185,7 @@ def make_sim_station(rig: Rig) -> Station:
                                                                  hand.finger_y))
     builder.Connect(scene_graph.get_query_output_port(), truth.GetInputPort("query_object"))
     builder.Connect(plant.get_contact_results_output_port(), truth.GetInputPort("contact_results"))
-    forces = builder.AddNamedSystem("applied_forces",
-                                    SpatialForceSum(("spin_friction", "disturbance")))
-    builder.Connect(forces.get_output_port(), plant.get_applied_spatial_force_input_port())
-    builder.ExportInput(forces.GetInputPort("disturbance"), "disturbance.applied_spatial_force")
+    sources = []  # what pushes on the plant's bodies: spin friction, the scenario's pulses
     if scenario.contact.spin_friction > 0:
         # Applied explicitly and held for SPIN_FRICTION_PERIOD, so the Python system runs at 1 kHz
         # however small the plant step.
@@ -198,7 +199,10 @@ def make_sim_station(rig: Rig) -> Station:
         hold = builder.AddNamedSystem("spin_friction_hold", ZeroOrderHold(
             SPIN_FRICTION_PERIOD, spin.GetOutputPort("spatial_forces").Allocate()))
         builder.Connect(spin.GetOutputPort("spatial_forces"), hold.get_input_port())
-        builder.Connect(hold.get_output_port(), forces.GetInputPort("spin_friction"))
+        sources.append(hold.get_output_port())
+    if scenario.perturbation is not None and scenario.perturbation.pulses:
+        sources.append("disturbance.applied_spatial_force")
+    _connect_applied_forces(builder, plant, sources)
     for name in ("contact_frames", "contact_forces", "contact_points", "signed_distance",
                  "contact_normal_forces"):
         builder.ExportOutput(truth.GetOutputPort(name), f"contact_truth.{name}")
@@ -209,6 +213,24 @@ def make_sim_station(rig: Rig) -> Station:
     diagram.set_name("station")
     return Station("sim", diagram, cheat_ports(diagram), dict(LOGGED), plant,
                    lambda context: _set_initial_state(diagram, context, rig))
+
+
+def _connect_applied_forces(builder: DiagramBuilder, plant, sources: list) -> None:
+    """Feeds the plant's applied-spatial-force input from ``sources``: output ports, or names of
+    station inputs to export; through Drake's multiplexer when there are several."""
+    ports = []
+    if len(sources) > 1:
+        mux = builder.AddNamedSystem("applied_forces",
+                                     ExternallyAppliedSpatialForceMultiplexer(len(sources)))
+        ports = [mux.get_input_port(i) for i in range(len(sources))]
+        builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+    elif sources:
+        ports = [plant.get_applied_spatial_force_input_port()]
+    for source, port in zip(sources, ports):
+        if isinstance(source, str):
+            builder.ExportInput(port, source)
+        else:
+            builder.Connect(source, port)
 
 
 def _set_initial_state(station: Diagram, context, rig: Rig) -> np.ndarray:
