@@ -17,7 +17,7 @@ keys are those of the first scenario, as before.
 
 Figures (wall time from ``time.perf_counter``; building the diagram is excluded; every run uses
 ``pinch_drake.simulation.advance``, the harness of ``simulate``: the finite-state monitor and
-``AdvanceTo`` in 0.1 s chunks):
+``AdvanceTo`` in 0.05 s chunks; the Simulator configured by ``scenario.simulator``):
 
 closed_loop_rtf
     sim seconds / wall seconds of ``build_closed_loop(scenario)`` as a user runs it, all eight
@@ -26,7 +26,8 @@ plant_only_rtf
     the same station, same initial plant state (copied in full from the closed loop after
     ``set_initial_conditions``), same duration, no PinchController, driven by C++ systems only, with
     loggers of the same signals except ``rolling_angles`` (controller state; there is none here);
-    ``log.joint_torques`` logs the commanded torques. Two baselines are always run:
+    ``log.joint_torques`` logs the commanded torques. Two baselines (``--all-baselines``; the
+    ``--baseline`` one alone by default):
 
     ``constant``: a ConstantVectorSource holding u0, the torques the controller outputs at t = 0.
         On the cube the grasp is not stable open loop: contact is lost after ~0.2 s and the cube
@@ -304,11 +305,11 @@ def _rtf(run, clock="wall_s"):
 
 def bench_scenario(scenario, args) -> tuple[dict, dict]:
     """Closed loop and plant-alone runs of one scenario: (its figures, the best closed run)."""
-    closed_runs, plant_runs = [], {b: [] for b in BASELINES}
+    closed_runs, plant_runs = [], {b: [] for b in args.baselines}
     for _ in range(args.repeats):  # interleaved, so slow spells of a shared machine hit all runs
         closed_runs.append(run_closed_loop(scenario, args.duration))
         first = closed_runs[0]
-        for b in BASELINES:
+        for b in args.baselines:
             plant_runs[b].append(
                 run_plant_only(scenario, args.duration, b, first["x0"], first["u0"], first["q0"]))
     closed = _best(closed_runs)
@@ -353,7 +354,7 @@ def _print_scenario(name: str, r: dict, baseline: str) -> None:
     print(f"  {name}: closed_loop_rtf {r['closed_loop_rtf']:.3f} (cpu {r['closed_loop_rtf_cpu']:.3f}; "
           f"{cl['wall_s']:.1f} s wall, {cl['cpu_s']:.1f} s cpu; mean tip force "
           f"{np.mean(cl['contact']['mean_force_N']):.2f} N)")
-    for b in BASELINES:
+    for b in r["baselines"]:
         p = r["baselines"][b]
         mark = "plant_only_rtf" if b == baseline else f"  ({b})"
         print(f"    {mark:<17} {p['rtf']:.3f} (cpu {p['rtf_cpu']:.3f}; mean tip force "
@@ -384,12 +385,17 @@ def main(argv=None) -> int:
                         help="run each simulation K times, keep the fastest (default 1)")
     parser.add_argument("--baseline", choices=BASELINES, default="hold",
                         help="the plant-only run that plant_only_rtf reports (default hold)")
+    parser.add_argument("--all-baselines", action="store_true",
+                        help="also run the other baseline (constant: on a continuous plant the "
+                             "cube flies off and the run is ~50 x slower than the hold)")
     parser.add_argument("--profile", type=float, default=0.0, metavar="S",
                         help="also cProfile the first scenario's closed loop for S sim seconds")
     args = parser.parse_args(argv)
     if min(args.duration, args.samples, args.repeats, args.blocks) <= 0:
         parser.error("--duration, --samples, --blocks and --repeats must be positive")
     names = [n for n in args.scenarios.split(",") if n]
+    args.baselines = [args.baseline] + [b for b in BASELINES
+                                        if args.all_baselines and b != args.baseline]
 
     load_before = os.getloadavg()
     per_scenario, first_closed = {}, None
