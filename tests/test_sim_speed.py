@@ -80,3 +80,76 @@ def test_the_simulator_runs_the_scenarios_integrator():
     assert (config.accuracy, config.max_step_size) == pytest.approx((1e-3, 1e-3))
     simulation.advance(simulator, 0.02, progress=False)
     assert simulator.get_context().get_time() == pytest.approx(0.02)
+
+
+DEFAULT_OBJECTS = ("sim_cube", "sim_trapezoid", "sim_sphere")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", DEFAULT_OBJECTS)
+def test_the_continuous_plant_ends_at_the_reference_equilibrium(simulated, name):
+    """Issue #12: from the same start, the continuous sim station and the rigid reference station
+    end within 1 mm (tip centres) and 1 deg (object orientation) of each other after 30 s."""
+    from pinch_drake.analysis.metrics import equilibrium_shift
+
+    shift = equilibrium_shift(simulated(name, 30.0, "reference"),
+                              simulated(name, 30.0, "sim", *CONTINUOUS))
+    assert max(shift["tip_positions_mm"]) <= 1.0, shift
+    assert shift["object_rotation_deg"] <= 1.0, shift
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", DEFAULT_OBJECTS)
+def test_the_continuous_plant_converges_with_its_loaded_contacts_at_rest(simulated, name):
+    """Issue #12: issue #2's criteria at the scenario's thresholds, every contact slipping at
+    most 1e-5 m/s and the joints at most 1e-4 rad/s at the end of the 30 s run."""
+    from pinch_drake.analysis.metrics import compute_metrics
+
+    m = compute_metrics(simulated(name, 30.0, "sim", *CONTINUOUS))
+    assert m["converged"], m["failed_criteria"]
+    assert max(m["slip_speed_m_s"]) <= 1e-5, m["slip_speed_m_s"]
+    assert m["final_joint_speed_max"] <= 1e-4, m["final_joint_speed_max"]
+
+
+def _python_systems_feeding_the_plant(station) -> list[str]:
+    """Names of the Python systems whose outputs reach the plant's inputs through systems
+    without state of their own (a hold stops the walk: what is behind it runs at its period)."""
+    diagram, plant = station.diagram, station.plant
+    sources = {(dst.get_name(), int(i)): src
+               for (dst, i), (src, _) in diagram.connection_map().items()}
+    todo = [(plant.get_name(), i) for i in range(plant.num_input_ports())]
+    found, seen = [], set()
+    while todo:
+        source = sources.get(todo.pop())
+        if source is None or source is plant or source.get_name() in seen:
+            continue
+        seen.add(source.get_name())
+        if not type(source).__module__.startswith("pydrake"):
+            found.append(source.get_name())
+        if source.num_discrete_state_groups() == 0 and source.num_abstract_states() == 0:
+            todo += [(source.get_name(), i) for i in range(source.num_input_ports())]
+    return found
+
+
+@pytest.mark.parametrize("name", DEFAULT_OBJECTS)
+def test_no_python_system_runs_at_the_plants_rate(name):
+    """Between a hold and the plant, only Drake's C++ systems (the sim station's force sum was a
+    Python system evaluated on every plant step)."""
+    from pinch_drake.diagram import make_station
+    from pinch_drake.rig import resolve
+
+    station = make_station(resolve(load_scenario(name)), "sim")
+    assert _python_systems_feeding_the_plant(station) == []
+    assert not station.diagram.HasInputPort("disturbance.applied_spatial_force")
+
+
+def test_a_scenario_with_pulses_gets_the_disturbance_input_beside_the_spin_friction():
+    from pinch_drake.diagram import make_station
+    from pinch_drake.rig import resolve
+
+    scenario = load_scenario("sim_cube", ["perturbation={pulses: [{start: 0.1}]}"])
+    station = make_station(resolve(scenario), "sim")
+    assert station.diagram.HasInputPort("disturbance.applied_spatial_force")
+    mux = station.diagram.GetSubsystemByName("applied_forces")
+    assert type(mux).__name__.startswith("ExternallyAppliedSpatialForceMultiplexer")
+    assert _python_systems_feeding_the_plant(station) == []
