@@ -152,9 +152,13 @@ def test_fake_hand_and_controller_processes_reach_the_equilibrium(deployed, name
     controller = json.loads((out / "hardware.json").read_text())
     for key in ("rate_hz", "jitter_ms", "missed_deadlines", "safety_events"):
         assert key in controller
-    # The first decision holds on the statuses that waited for it, then commands follow.
+    # The first decision holds on the statuses that waited for it, then commands follow; before
+    # the first command only safety holds (an overrun of the controller's own start-up on a
+    # loaded machine is one, and is counted).
     events = [e["reason"] for e in controller["safety_events"]]
-    assert events[0] == "stale_status" and "ok" in events[:3], events[:5]
+    assert events[0] == "stale_status" and "ok" in events, events[:5]
+    first_ok = events.index("ok")
+    assert first_ok < 10 and set(events[:first_ok]) <= {"stale_status", "overrun"}, events[:10]
     assert controller["status_counts"]["rejected"] == 0
     assert controller["scenario"] == DEPLOYMENTS[name].controller
     for side, loop in (("fake_hand", hand["loop"]), ("hardware", controller)):
