@@ -256,8 +256,14 @@ def test_no_obeyed_command_is_computed_from_a_status_older_than_the_stale_limit(
     at most stale_status (in hand time) after the status it names was stamped, the first ones
     included."""
     commands = [m for m in faults["commands"] if m.utime < faults["estop_utime"]]
-    ages = [(m.utime - faults["statuses"][m.status_seq].utime) * 1e-6 * FAULT_RATE
-            for m in commands if m.mode not in (MODE_HOLD, hand_command_t.MODE_NONE)]
+    statuses = faults["statuses"]
+    obeyed = [m for m in commands if m.mode not in (MODE_HOLD, hand_command_t.MODE_NONE)]
+    # The logger is a third process on a UDP socket: under load it can miss a datagram that both
+    # sides received (measured: 116 of 16001 statuses at load 4.5, while the hand lost no command).
+    # Commands naming an unlogged status cannot be judged; they must stay a small minority.
+    judged = [m for m in obeyed if m.status_seq in statuses]
+    assert len(judged) >= 0.98 * len(obeyed), (len(judged), len(obeyed))
+    ages = [(m.utime - statuses[m.status_seq].utime) * 1e-6 * FAULT_RATE for m in judged]
     first = next(k for k, m in enumerate(commands) if m.mode != hand_command_t.MODE_NONE)
     first_age = (commands[first].utime - faults["statuses"][commands[first].status_seq].utime) \
         * 1e-6 * FAULT_RATE
