@@ -108,7 +108,7 @@ class TactileSensor(LeafSystem):
     def startup_frames(self, count: int = STARTUP_FRAMES) -> list[np.ndarray]:
         """The ``count`` frames the camera gives before the run, nothing touching (the hand
         open, a few hundred ms before closing), with their own camera noise (seeded by seed,
-        sensor id and -1 - k: not any frame of the run)."""
+        sensor id and 2^31 - 1 - k: no frame number of the run)."""
         return [self.renderer.reference(np.random.default_rng([self._seed, self.sensor_id,
                                                                 2 ** 31 - 1 - k]))
                 for k in range(count)]
