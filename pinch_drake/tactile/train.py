@@ -74,6 +74,10 @@ def train(data: TactileData, config: NetConfig, seed: int = 0, progress: bool = 
         net = PoseNet(start.config)
         net.load_state_dict(start.net.state_dict())
         config = dc.replace(start.config, **{k: getattr(config, k) for k in TRAINING_FIELDS})
+    # Channels-last convolutions: 1.48 x less CPU per training step (batch 32, one thread,
+    # 73 against 108 ms, interleaved A/B; docs/tactile_robustness.md). Inference keeps the
+    # default layout.
+    net = net.to(memory_format=torch.channels_last)
     optimizer = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
     plateau = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5,
                                                          patience=max(1, config.patience // 3))
@@ -112,6 +116,7 @@ def train(data: TactileData, config: NetConfig, seed: int = 0, progress: bool = 
         history.stopped = f"{config.max_epochs} epochs"
     history.wall_time_s = time.perf_counter() - start
     net.load_state_dict(best_state)
+    net = net.to(memory_format=torch.contiguous_format)
     model = PoseModel(net, config, ranges, data.sensor, data.reference,
                       ssim_threshold(data, train_idx))
     return model, history
