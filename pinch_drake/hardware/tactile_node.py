@@ -4,8 +4,8 @@ The same processing function as the simulated sensor's (pinch_drake.tactile.proc
 TacTip plugs into the controller side unchanged. With a calibration file, the node's first
 STARTUP_FRAMES raw frames (started with the hand open, nothing touching: a few hundred ms before
 closing) calibrate the contact detector (tactile.contact.ContactDetector: its no-contact
-reference and threshold from this sensor's own frames today, issue 13 item 3), written where the
-estimator reads it.
+reference and threshold from this sensor's own frames today, issue 13 item 3), saved for the
+pose estimator to load (ContactDetector.load) and test each raw frame with.
 """
 
 from __future__ import annotations
