@@ -79,7 +79,8 @@ def add_controller_side(builder: DiagramBuilder, rig: Rig, station: Station, fra
     the tactile estimators' flags with ``contact_frames: tactile``, else the station's ground
     truth through TruthContactFlags) drives ``fingers.mode``, ``fingers.position_commanded`` and
     the controller's ``enabled``. With ``scenario.reorient``: an ObjectOrientationController
-    (control/orientation.py) drives the controller's ``grasp_line`` and ``rolling_setpoint``.
+    (control/orientation.py) drives the controller's ``grasp_line`` and ``rolling_setpoint``;
+    with ``scenario.slip_adaptive``, a SlipAdaptiveForce (control/slip_adaptive.py) its ``f_d``.
     ``controller`` replaces the scenario's PinchController (tests
     use it to break eq. control)."""
     scenario, hand = rig.scenario, rig.hand
@@ -103,7 +104,25 @@ def add_controller_side(builder: DiagramBuilder, rig: Rig, station: Station, fra
         logged["phase"] = logic.GetOutputPort("phase")
     if scenario.reorient is not None:
         logged.update(_add_orientation_controller(builder, rig, station, controller, frames))
+    if scenario.slip_adaptive is not None:
+        logged.update(_add_slip_adaptive_force(builder, rig, station, controller))
     return ControllerSide(controller, torques, logic, logged)
+
+
+def _add_slip_adaptive_force(builder: DiagramBuilder, rig: Rig, station: Station,
+                             controller: PinchController) -> dict:
+    """TipDriftSlipDetector -> SlipAdaptiveForce -> the controller's f_d (scenario.slip_adaptive);
+    returns its signals to log."""
+    from pinch_drake.control.slip_adaptive import SlipAdaptiveForce, TipDriftSlipDetector
+
+    detector = builder.AddNamedSystem("slip_detector", TipDriftSlipDetector(rig.hand))
+    adaptive = builder.AddNamedSystem("slip_adaptive_force", SlipAdaptiveForce(
+        rig.scenario.slip_adaptive, rig.scenario.controller.f_d))
+    builder.Connect(station.port("fingers.state_measured"), detector.get_input_port())
+    builder.Connect(detector.get_output_port(), adaptive.get_input_port())
+    builder.Connect(adaptive.get_output_port(), controller.GetInputPort("f_d"))
+    return {"slip_speed_estimate": detector.get_output_port(),
+            "controller_command": controller.GetOutputPort("command")}
 
 
 def _add_orientation_controller(builder: DiagramBuilder, rig: Rig, station: Station,

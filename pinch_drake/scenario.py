@@ -341,6 +341,30 @@ class ReorientConfig:
 
 
 @dc.dataclass
+class SlipAdaptiveConfig:
+    """Slip-adaptive grasp force (control/slip_adaptive.py): while the tips' midpoint moves faster
+    than ``threshold`` [m/s], f_d rises at ``rise_rate`` [N/s] up to ``max_ratio`` (< 2) times
+    ``controller.f_d``; ``hold`` [s] after the last such sample it falls back at ``fall_rate``
+    [N/s]. Updated every ``period`` [s]."""
+
+    threshold: float = 2e-3
+    rise_rate: float = 20.0
+    fall_rate: float = 0.5
+    hold: float = 1.0
+    max_ratio: float = 1.9
+    period: float = 0.001
+
+    def validate(self) -> None:
+        for name in ("threshold", "rise_rate", "fall_rate", "period"):
+            require(finite_positive(getattr(self, name)), f"slip_adaptive.{name}",
+                    f"must be > 0, got {getattr(self, name)}")
+        require(finite_nonnegative(self.hold), "slip_adaptive.hold",
+                f"must be >= 0 s, got {self.hold}")
+        require(math.isfinite(self.max_ratio) and 1.0 <= self.max_ratio < 2.0,
+                "slip_adaptive.max_ratio", f"must be in [1, 2), got {self.max_ratio}")
+
+
+@dc.dataclass
 class Scenario:
     """One runnable diagram. The plant steps at 0.1 ms while the controller runs at 1 kHz: Drake's
     SAP-family solvers regularise friction so that a stuck contact creeps at a speed proportional
@@ -379,6 +403,8 @@ class Scenario:
     perturbation: typing.Optional[PerturbationConfig] = None
     # In-hand reorientation targets (ReorientConfig); None: the grasp holds its orientation.
     reorient: typing.Optional[ReorientConfig] = None
+    # Slip-adaptive grasp force (SlipAdaptiveConfig); None: f_d stays controller.f_d.
+    slip_adaptive: typing.Optional[SlipAdaptiveConfig] = None
 
     def validate(self) -> None:
         """Raises ScenarioError ``<field>: <what is valid>`` for the first field that cannot be
@@ -407,6 +433,8 @@ class Scenario:
             self.perturbation.validate()
         if self.reorient is not None:
             self.reorient.validate()
+        if self.slip_adaptive is not None:
+            self.slip_adaptive.validate()
 
 
 def _validate_plant(p: MultibodyPlantConfig) -> None:

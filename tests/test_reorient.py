@@ -140,3 +140,19 @@ def test_bad_setpoint_fields_name_the_field():
     scenario.controller.rolling_setpoint = [2.0, 0.0]
     with pytest.raises(ScenarioError, match="controller.rolling_setpoint"):
         validate(scenario)
+
+
+@pytest.mark.slow
+def test_a_10_deg_target_settles_within_half_a_degree_without_slip():
+    """sim_cube, truth frames: one target [10, 0] deg from 3 s, judged from the plant's state
+    (about 45 s)."""
+    from pinch_drake.analysis.reorient import run_reorient, with_targets
+
+    scenario = with_targets(load_scenario("sim_cube"), [[10.0, 0.0]])
+    result = run_reorient(scenario, progress=False)
+    (target,) = result.report["targets"]
+    assert target["orientation_error_deg"] <= 0.5
+    assert target["settle_time_s"] is not None and target["settle_time_s"] <= 3.0
+    assert not target["slip_detected"]
+    assert abs(target["achieved_deg"][0] - 10.0) <= 0.5
+    assert result.report["f_d_history"][0][1] == result.report["f_d_history"][-1][1] == 4.0

@@ -161,3 +161,20 @@ def test_grasp_line_term_turns_the_grasp_line_towards_e_star(controller, kin):
                        for u in np.eye(3)])
         np.testing.assert_allclose(delta, _at_contact(kin, q, frames, [-F, F]), atol=1e-7)
         assert controller.GetOutputPort("command").Eval(context)[6] == k
+
+
+@pytest.mark.slow
+def test_verify_passivity_passes_with_setpoints_on_the_reference_station():
+    """The appendix's check with phi* = 0.1, psi* = 0.05 rad: energy balance, dV/dt <= 0 and
+    condition 3 as psi - psi* = beta_psi, phi - phi* = beta_phi (about 60 s)."""
+    from pinch_drake.analysis.passivity import verify_passivity
+    from pinch_drake.scenario import load_scenario
+
+    scenario = load_scenario("sim_cube", ["controller.rolling_setpoint=[0.1, 0.05]"])
+    result = verify_passivity(scenario, "reference", 10.0, progress=False)
+    assert result.passed, result.reasons
+    assert result.report["rolling_setpoint"] == [0.1, 0.05]
+    phi1, phi2, psi1, psi2 = result.log.signals["rolling_angles"][:, -1]
+    # the cube's beta are 0: the grasp settled at the set-points, not at the paper's zero
+    assert phi2 - phi1 == pytest.approx(0.1, abs=2e-3)
+    assert psi1 - psi2 == pytest.approx(0.05, abs=2e-3)

@@ -77,6 +77,19 @@ def _swing(frame: np.ndarray, x_new: np.ndarray) -> np.ndarray:
     return angle * np.array([axis @ frame[:, 1], axis @ frame[:, 2]]) / s
 
 
+def f_d_history(t: np.ndarray, f_d: np.ndarray, step: float = 1e-3) -> list[list[float]]:
+    """[[t, f_d], ...]: the first sample, each sample where f_d moved by more than ``step`` [N]
+    since the last one listed, and the last sample."""
+    out, last = [[float(t[0]), float(f_d[0])]], f_d[0]
+    for k in range(1, t.size):
+        if abs(f_d[k] - last) > step:
+            out.append([float(t[k]), float(f_d[k])])
+            last = f_d[k]
+    if out[-1][0] != float(t[-1]):
+        out.append([float(t[-1]), float(f_d[-1])])
+    return out
+
+
 def run_reorient(scenario: Scenario, station_kind: str = "sim", meshcat=None,
                  progress: bool | None = None) -> ReorientResult:
     """Runs a scenario with ``reorient`` set (``with_targets``) and judges each target."""
@@ -161,6 +174,7 @@ def run_reorient(scenario: Scenario, station_kind: str = "sim", meshcat=None,
                               else max(i["settle_time_s"] for i in targets)),
         "force_error_rel_max": max(item["force_error_rel_max"] for item in targets),
         "slip_detected": any(item["slip_detected"] for item in targets),
+        "f_d_history": f_d_history(t, log.signals["controller_command"][0]),
         "criteria": {"orientation_error_deg": SETTLED_DEG, "settle_time_s": r.hold,
                      "force_error_rel": FORCE_ERROR_REL},
         "verdict": "FAIL" if reasons else "PASS",
