@@ -156,3 +156,29 @@ def test_a_10_deg_target_settles_within_half_a_degree_without_slip():
     assert not target["slip_detected"]
     assert abs(target["achieved_deg"][0] - 10.0) <= 0.5
     assert result.report["f_d_history"][0][1] == result.report["f_d_history"][-1][1] == 4.0
+
+
+def test_the_hardware_controller_runs_the_same_outer_loop_and_adaptive_force():
+    """build_hardware_controller goes through diagram.add_controller_side: with reorient and
+    slip_adaptive, the outer loop reads the wire's contact frames and finger state and both feed
+    the same PinchController, whose torques leave through the hardware station's guards."""
+    from pydrake.lcm import DrakeLcm
+
+    from pinch_drake.hardware.config import HardwareConfig
+    from pinch_drake.hardware.controller import build_hardware_controller
+    from pinch_drake.rig import resolve
+    from pinch_drake.scenario import SlipAdaptiveConfig
+
+    scenario = load_scenario("sim_cube")
+    scenario.reorient = ReorientConfig()
+    scenario.slip_adaptive = SlipAdaptiveConfig()
+    diagram = build_hardware_controller(resolve(scenario), DrakeLcm("memq://"),
+                                        HardwareConfig()).diagram
+    names = {s.get_name() for s in diagram.GetSystems()}
+    assert {"orientation_controller", "slip_adaptive_force", "log.orientation_command",
+            "log.controller_command"} <= names
+    context = diagram.CreateDefaultContext()
+    controller = diagram.GetSubsystemByName("controller")
+    inner = controller.GetMyContextFromRoot(context)
+    for port in ("grasp_line", "rolling_setpoint", "f_d"):
+        assert controller.GetInputPort(port).HasValue(inner)
