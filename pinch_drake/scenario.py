@@ -348,7 +348,7 @@ class SlipAdaptiveConfig:
     [N/s]. Updated every ``period`` [s]."""
 
     threshold: float = 2e-3
-    rise_rate: float = 20.0
+    rise_rate: float = 200.0
     fall_rate: float = 0.5
     hold: float = 1.0
     max_ratio: float = 1.9
