@@ -315,7 +315,7 @@ class ReorientConfig:
     ``follow_rolling`` the rolling set-points follow the rolling angles while the command moves
     (ObjectOrientationController); else they stay [0, 0], the paper's. ``integral_gain`` [1/s]
     turns the grasp-line set-point by the integral of the error of the object's axis as the
-    contact normals measure it (0: no such feedback)."""
+    contact normals measure it (0: no such feedback), by at most ``max_correction_deg``."""
 
     targets_deg: typing.List[typing.List[float]] = dc.field(
         default_factory=lambda: copy.deepcopy(DEFAULT_REORIENT_TARGETS_DEG))
@@ -325,6 +325,7 @@ class ReorientConfig:
     period: float = 0.001
     follow_rolling: bool = False
     integral_gain: float = 1.0
+    max_correction_deg: float = 5.0
 
     def validate(self) -> None:
         require(len(self.targets_deg) > 0 and all(
@@ -335,7 +336,7 @@ class ReorientConfig:
                                                                   f"{self.start}")
         require(finite_nonnegative(self.integral_gain), "reorient.integral_gain",
                 f"must be >= 0 1/s, got {self.integral_gain}")
-        for name in ("hold", "rate_deg_s", "period"):
+        for name in ("hold", "rate_deg_s", "period", "max_correction_deg"):
             require(finite_positive(getattr(self, name)), f"reorient.{name}",
                     f"must be > 0, got {getattr(self, name)}")
 

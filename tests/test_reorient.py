@@ -182,3 +182,16 @@ def test_the_hardware_controller_runs_the_same_outer_loop_and_adaptive_force():
     inner = controller.GetMyContextFromRoot(context)
     for port in ("grasp_line", "rolling_setpoint", "f_d"):
         assert controller.GetInputPort(port).HasValue(inner)
+
+
+def test_integral_correction_stops_at_its_limit():
+    """A measured axis that never follows (a frozen estimate): e* turns at most
+    max_correction_deg beyond the command."""
+    config = ReorientConfig(targets_deg=[[0.0, 10.0]], start=0.0, hold=30.0, rate_deg_s=1000.0,
+                            integral_gain=5.0, max_correction_deg=2.0)
+    outer, context = _outer(config)
+    Simulator(outer, context).AdvanceTo(2.0)
+    frame = grasp_frame(_t1t2(), HAND.tangent_reference)
+    turned = np.degrees(np.arccos(np.clip(
+        outer.GetOutputPort("grasp_line").Eval(context) @ frame[:, 0], -1, 1)))
+    assert turned == pytest.approx(12.0, abs=0.05)

@@ -178,3 +178,15 @@ def test_verify_passivity_passes_with_setpoints_on_the_reference_station():
     # the cube's beta are 0: the grasp settled at the set-points, not at the paper's zero
     assert phi2 - phi1 == pytest.approx(0.1, abs=2e-3)
     assert psi1 - psi2 == pytest.approx(0.05, abs=2e-3)
+
+
+@pytest.mark.parametrize("port, value", [("f_d", [np.nan]), ("f_d", [0.0]),
+                                         ("rolling_setpoint", [np.inf, 0.0]),
+                                         ("grasp_line", [np.nan, 0.0, 1.0])])
+def test_a_bad_run_time_input_is_an_error_not_a_torque(controller, kin, port, value):
+    rng = np.random.default_rng(27)
+    q, v, frames, rolling = random_case(kin, rng)
+    context = make_context(controller, q, v, frames, rolling)
+    controller.GetInputPort(port).FixValue(context, value)
+    with pytest.raises(RuntimeError, match="non-finite set-point or f_d"):
+        controller.GetOutputPort("joint_torques").Eval(context)

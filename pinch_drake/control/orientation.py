@@ -62,7 +62,7 @@ class ObjectOrientationController(LeafSystem):
     With ``config.integral_gain`` k_i, e* is turned further by the integral of k_i (a_m x a_c),
     a_m the object's axis measured from the contact normals (input ``contact_frames``,
     ``object_axis``) and a_c = R(a, b) times a_m at ``config.start``: the slow modes of the grasp
-    leave no steady error. Output ``command`` [a, b, target a, target b] [rad]. Updated every
+    leave no steady error. The correction is kept within ``config.max_correction_deg``. Output ``command`` [a, b, target a, target b] [rad]. Updated every
     ``config.period`` s.
     """
 
@@ -111,7 +111,13 @@ class ObjectOrientationController(LeafSystem):
             # the measured object axis against the commanded one, turned from the latched axis
             wanted = commanded_rotation(frame, state[_CMD]) @ state[_AXIS0]
             error = np.cross(object_axis(self._frames_port.Eval(context)), wanted)
-            state[_CORRECTION] += self._config.integral_gain * self._config.period * error
+            correction = state[_CORRECTION] + (
+                self._config.integral_gain * self._config.period * error)
+            # anti-windup: a measured axis that cannot follow (a tactile estimate out of its
+            # range) must not turn the grasp without bound
+            limit = np.radians(self._config.max_correction_deg)
+            size = np.linalg.norm(correction)
+            state[_CORRECTION] = correction if size <= limit else correction * (limit / size)
         error = self._target(t) - state[_CMD]
         distance = np.linalg.norm(error)
         reach = np.radians(self._config.rate_deg_s) * self._config.period

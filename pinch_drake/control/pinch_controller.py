@@ -39,7 +39,7 @@ class PinchController(LeafSystem):
     Beyond the paper (docs/beyond_the_paper.md): optional input ``rolling_setpoint`` [phi*, psi*]
     [rad] (unconnected: ``config.rolling_setpoint``) moves the rolling terms' zero, sin(psi -
     psi*) and sin(phi - phi*), so that the grasp settles at another point of the equilibrium
-    manifold (another object orientation); optional input ``f_d`` [N] (unconnected:
+    manifold (on flat faces: other contact locations, the same orientation); optional input ``f_d`` [N] (unconnected:
     ``config.f_d``) replaces the grasp force at run time (a SlipAdaptiveForce). With
     ``config.gravity_compensation`` the torques add -tau_g(q) of the controller's own plant
     (MultibodyPlant.CalcGravityGeneralizedForces), and with ``config.load_mass`` m each tip adds
@@ -131,6 +131,9 @@ class PinchController(LeafSystem):
             command[step_kernel.CMD_SETPOINT] = self._setpoint_port.Eval(context)
         if self._f_d_port.HasValue(context):
             command[step_kernel.CMD_F_D] = self._f_d_port.Eval(context)[0]
+        if not (np.all(np.isfinite(command)) and command[step_kernel.CMD_F_D] > 0):
+            raise RuntimeError(f"PinchController: non-finite set-point or f_d <= 0 at t = "
+                               f"{context.get_time()}: {command.tolist()}")
         return command
 
     def _memory_of(self, context) -> np.ndarray:
