@@ -134,7 +134,8 @@ def _add_orientation_controller(builder: DiagramBuilder, rig: Rig, station: Stat
     outer = builder.AddNamedSystem("orientation_controller", ObjectOrientationController(
         rig.scenario.reorient, rig.hand))
     builder.Connect(station.port("fingers.state_measured"), outer.GetInputPort("finger_state"))
-    builder.Connect(controller.GetOutputPort("rolling_angles"), outer.GetInputPort("rolling_angles"))
+    builder.Connect(controller.GetOutputPort("rolling_angles"),
+                    outer.GetInputPort("rolling_angles"))
     builder.Connect(frames, outer.GetInputPort("contact_frames"))
     for port in ("grasp_line", "rolling_setpoint"):
         builder.Connect(outer.GetOutputPort(port), controller.GetInputPort(port))

@@ -263,8 +263,8 @@ def _reorient_summary(report: dict) -> str:
     for k, item in enumerate(report["targets"]):
         settle = ("not settled" if item["settle_time_s"] is None
                   else f"settled in {item['settle_time_s']:.2f} s")
-        lines.append(f"  {k + 1}. target {item['target_deg'][0]:+6.2f}, {item['target_deg'][1]:+6.2f}"
-                     f" deg: error {item['orientation_error_deg']:.3f} deg, {settle}, force off "
+        a, b = item["target_deg"]
+        lines.append(f"  {k + 1}. target {a:+6.2f}, {b:+6.2f} deg: error {item['orientation_error_deg']:.3f} deg, {settle}, force off "
                      f"f_d by up to {100 * item['force_error_rel_max']:.2f} %, "
                      f"{'SLIP' if item['slip_detected'] else 'no slip'}, spin about the grasp "
                      f"axis {item['spin_about_grasp_axis_deg']:+.2f} deg")

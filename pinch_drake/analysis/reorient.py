@@ -5,8 +5,9 @@ Every figure comes from the run: the object's orientation from the plant's state
 reference station's), the grasp force from the contact results, slip from the tips' velocities
 relative to the object at the contact points (metrics.slip_speeds). The target [a, b] [deg] is
 the rotation a y_g + b z_g of ReorientConfig, relative to the object's orientation at
-``reorient.start``; the grasp frame (x_g the grasp line then) is recomputed here from the logged
-finger state, not read from the controller.
+``reorient.start``; a target counts as settled within 0.5 deg with truth frames and 2 deg with
+tactile frames (issue 16's criteria); the grasp frame (x_g the grasp line then) is recomputed here
+from the logged finger state, not read from the controller.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from pinch_drake.control.orientation import commanded_rotation, grasp_frame
 from pinch_drake.scenario import ReorientConfig, Scenario, validate
 from pinch_drake.simulation import SimulationLog, simulate
 
-SETTLED_DEG = 0.5  # the first criterion of issue 16: each target settles to this error
+# the first criterion of issue 16: each target settles to this error, by the frames' source
+SETTLED_DEG = {"truth": 0.5, "tactile": 2.0}
 FORCE_ERROR_REL = 0.02  # and the grasp force stays within this fraction of f_d
 
 
@@ -121,11 +123,12 @@ def run_reorient(scenario: Scenario, station_kind: str = "sim", meshcat=None,
     f_d = scenario.controller.f_d
     eq = equilibrium_series(log.signals, f_d, hand)
     pushing = log.signals["contact_normal_forces"] > 0
+    settled_deg = SETTLED_DEG[scenario.contact_frames]
     targets = []
     for k, target in enumerate(r.targets_deg):
         begin, end = r.start + k * r.hold, r.start + (k + 1) * r.hold
         window = np.flatnonzero((t >= begin) & (t < end))
-        ok = error_deg[window] <= SETTLED_DEG
+        ok = error_deg[window] <= settled_deg
         settle = None
         if ok[-1]:
             bad = np.flatnonzero(~ok)
@@ -151,7 +154,7 @@ def run_reorient(scenario: Scenario, station_kind: str = "sim", meshcat=None,
     for k, item in enumerate(targets):
         if item["settle_time_s"] is None or item["settle_time_s"] > r.hold:
             reasons.append(f"target {k + 1} {item['target_deg']}: error "
-                           f"{item['orientation_error_deg']:.2f} deg at its end > {SETTLED_DEG}")
+                           f"{item['orientation_error_deg']:.2f} deg at its end > {settled_deg}")
         if item["force_error_rel_max"] > FORCE_ERROR_REL:
             reasons.append(f"target {k + 1}: grasp force off f_d by up to "
                            f"{100 * item['force_error_rel_max']:.2f} % > "
@@ -175,7 +178,7 @@ def run_reorient(scenario: Scenario, station_kind: str = "sim", meshcat=None,
         "force_error_rel_max": max(item["force_error_rel_max"] for item in targets),
         "slip_detected": any(item["slip_detected"] for item in targets),
         "f_d_history": f_d_history(t, log.signals["controller_command"][0]),
-        "criteria": {"orientation_error_deg": SETTLED_DEG, "settle_time_s": r.hold,
+        "criteria": {"orientation_error_deg": settled_deg, "settle_time_s": r.hold,
                      "force_error_rel": FORCE_ERROR_REL},
         "verdict": "FAIL" if reasons else "PASS",
         "reasons": reasons,
@@ -186,6 +189,7 @@ def run_reorient(scenario: Scenario, station_kind: str = "sim", meshcat=None,
 
 def plot_reorient(result: ReorientResult, path: str) -> None:
     """Commanded and achieved angles, the orientation error and the grasp force against f_d."""
+    settled_deg = result.report["criteria"]["orientation_error_deg"]
     import matplotlib
 
     matplotlib.use("Agg")
@@ -199,7 +203,7 @@ def plot_reorient(result: ReorientResult, path: str) -> None:
     axes[0].set_ylabel("object orientation [deg]")
     axes[0].legend(ncol=2, fontsize=7)
     axes[1].semilogy(t, np.maximum(result.error_deg, 1e-3), lw=1)
-    axes[1].axhline(SETTLED_DEG, color="r", lw=0.8, ls=":", label=f"{SETTLED_DEG} deg")
+    axes[1].axhline(settled_deg, color="r", lw=0.8, ls=":", label=f"{settled_deg} deg")
     axes[1].set_ylabel("orientation error [deg]")
     axes[1].legend(fontsize=7)
     f_cmd = result.log.signals["controller_command"][0]

@@ -51,19 +51,20 @@ class ObjectOrientationController(LeafSystem):
     psi2]). Until ``config.start`` it outputs the present grasp line t1t2 (no turning force) and
     rolling set-points [0, 0] (the paper's controller); at ``config.start`` it latches the grasp
     frame (``grasp_frame``: x_g the grasp line, y_g the hand's tangent reference). With
-    ``config.follow_rolling``, while the command moves, ``rolling_setpoint`` follows the present [phi, psi] = [phi2 - phi1, psi1 -
-    psi2], and it holds the last of them once the command has reached its target: the fingers
-    roll on the faces as the turn needs and the paper's rolling term then keeps the contacts
-    where the turn left them, instead of rolling them back (on flat faces phi and psi select
-    where the contacts sit, not the orientation: docs/beyond_the_paper.md). The commanded rotation [a, b] (``commanded_rotation``) moves towards
+    ``config.follow_rolling``, while the command moves, ``rolling_setpoint`` follows the present
+    [phi, psi] = [phi2 - phi1, psi1 - psi2], and it holds the last of them once the command has
+    reached its target: the fingers roll on the faces as the turn needs and the paper's rolling
+    term then keeps the contacts where the turn left them, instead of rolling them back (on flat
+    faces phi and psi select where the contacts sit, not the orientation:
+    docs/beyond_the_paper.md). The commanded rotation [a, b] (``commanded_rotation``) moves towards
     ``config.targets_deg[k]``, k = floor((t - start) / hold) (the last one after the end), at
-    ``config.rate_deg_s``; e* = R(a, b) x_g: at every equilibrium on flat faces the grasp line
-    is fixed in the object (t1t2 parallel to n_z2 - n_z1), so turning it turns the object.
-    With ``config.integral_gain`` k_i, e* is turned further by the integral of k_i (a_m x a_c),
-    a_m the object's axis measured from the contact normals (input ``contact_frames``,
-    ``object_axis``) and a_c = R(a, b) times a_m at ``config.start``: the slow modes of the grasp
-    leave no steady error. The correction is kept within ``config.max_correction_deg``. Output ``command`` [a, b, target a, target b] [rad]. Updated every
-    ``config.period`` s.
+    ``config.rate_deg_s``; e* = R(a, b) x_g: at every equilibrium on flat faces the grasp line is
+    fixed in the object (t1t2 parallel to n_z1 - n_z2), so turning it turns the object. With
+    ``config.integral_gain`` k_i, e* is turned further by the integral of k_i (a_m x a_c), a_m the
+    object's axis measured from the contact normals (input ``contact_frames``, ``object_axis``) and
+    a_c = R(a, b) times a_m at ``config.start``: the slow modes of the grasp leave no steady error.
+    The correction is kept within ``config.max_correction_deg``. Output ``command`` [a, b, target
+    a, target b] [rad]. Updated every ``config.period`` s.
     """
 
     def __init__(self, config: ReorientConfig, hand: Hand):

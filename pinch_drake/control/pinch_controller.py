@@ -39,8 +39,8 @@ class PinchController(LeafSystem):
     Beyond the paper (docs/beyond_the_paper.md): optional input ``rolling_setpoint`` [phi*, psi*]
     [rad] (unconnected: ``config.rolling_setpoint``) moves the rolling terms' zero, sin(psi -
     psi*) and sin(phi - phi*), so that the grasp settles at another point of the equilibrium
-    manifold (on flat faces: other contact locations, the same orientation); optional input ``f_d`` [N] (unconnected:
-    ``config.f_d``) replaces the grasp force at run time (a SlipAdaptiveForce). With
+    manifold (on flat faces: other contact locations, the same orientation); optional input
+    ``f_d`` [N] (unconnected: ``config.f_d``) replaces the grasp force at run time (a SlipAdaptiveForce). With
     ``config.gravity_compensation`` the torques add -tau_g(q) of the controller's own plant
     (MultibodyPlant.CalcGravityGeneralizedForces), and with ``config.load_mass`` m each tip adds
     -m g / 2 to the force it applies, carrying the object's weight (at the contact point p_t +

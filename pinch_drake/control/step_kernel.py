@@ -142,7 +142,8 @@ F_D, RADIUS, REFERENCE, K_V = 0, 1, slice(2, 5), 5
 # eq. (psiall), a force both tips add to what they apply on the object (hand frame), to carry its
 # weight, and the stiffness [N m/rad] and unit direction of a grasp-line set-point, the potential
 # k_line (1 - t1t2 . e*) (its forces on the tips +-k_line (I - t1t2 t1t2^T) e* / |p_t2 - p_t1|).
-CMD_F_D, CMD_SETPOINT, CMD_LOAD, CMD_LINE_GAIN, CMD_LINE = 0, slice(1, 3), slice(3, 6), 6, slice(7, 10)
+CMD_F_D, CMD_SETPOINT, CMD_LOAD = 0, slice(1, 3), slice(3, 6)
+CMD_LINE_GAIN, CMD_LINE = 6, slice(7, 10)
 COMMAND_SIZE = 10
 NONFINITE_STATE = 5  # the status of a non-finite x (1-4: contact_frames.mirror_status)
 
@@ -167,8 +168,8 @@ def step(x, measured, memory, joints, index, tip, params, command, out) -> int:
     x = [q; v] of both fingers; measured: the contact_frames input (only its normals are used);
     memory = [phi1, phi2, psi1, psi2] at the previous step, then 1 and q there (or 0 before a
     first step); params as ``params``; command = [f_d, phi*, psi*, load force (3), k_line, e*
-    (3)] (``CMD_*``; f_d here, not params' F_D, is the one used). rates = [phi1', phi2', psi1', psi2'] = [t_y1.w_t1,
-    -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]. The rolling angles advance by the same projections of the
+    (3)] (``CMD_*``; f_d here, not params' F_D, is the one used). rates = [phi1', phi2', psi1',
+    psi2'] = [t_y1.w_t1, -t_y2.w_t2, t_x1.w_t1, t_x2.w_t2]. The rolling angles advance by the same projections of the
     tips' rotations since the previous step, w_ti dt = J_wi (q - q_previous): the displacement,
     not v dt, so that a state sampled late, twice or not at all (a hand's status stream) neither
     loses nor repeats rolling. torques = eq. (control) with eq. (psiall) on the mirror frames and
