@@ -319,7 +319,7 @@ class ReorientConfig:
     ``follow_rolling`` the rolling set-points follow the rolling angles while the command moves
     (ObjectOrientationController); else they stay [0, 0], the paper's. ``integral_gain`` [1/s]
     turns the grasp-line set-point by the integral of the error of the object's axis as the
-    contact normals measure it (0: no such feedback)."""
+    contact normals measure it (0: no such feedback), by at most ``max_correction_deg``."""
 
     targets_deg: typing.List[typing.List[float]] = dc.field(
         default_factory=lambda: copy.deepcopy(DEFAULT_REORIENT_TARGETS_DEG))
@@ -329,6 +329,7 @@ class ReorientConfig:
     period: float = 0.001
     follow_rolling: bool = False
     integral_gain: float = 1.0
+    max_correction_deg: float = 5.0
 
     def validate(self) -> None:
         require(len(self.targets_deg) > 0 and all(
@@ -339,9 +340,33 @@ class ReorientConfig:
                                                                   f"{self.start}")
         require(finite_nonnegative(self.integral_gain), "reorient.integral_gain",
                 f"must be >= 0 1/s, got {self.integral_gain}")
-        for name in ("hold", "rate_deg_s", "period"):
+        for name in ("hold", "rate_deg_s", "period", "max_correction_deg"):
             require(finite_positive(getattr(self, name)), f"reorient.{name}",
                     f"must be > 0, got {getattr(self, name)}")
+
+
+@dc.dataclass
+class SlipAdaptiveConfig:
+    """Slip-adaptive grasp force (control/slip_adaptive.py): while the tips' midpoint moves faster
+    than ``threshold`` [m/s], f_d rises at ``rise_rate`` [N/s] up to ``max_ratio`` (< 2) times
+    ``controller.f_d``; ``hold`` [s] after the last such sample it falls back at ``fall_rate``
+    [N/s]. Updated every ``period`` [s]."""
+
+    threshold: float = 2e-3
+    rise_rate: float = 200.0
+    fall_rate: float = 0.5
+    hold: float = 1.0
+    max_ratio: float = 1.9
+    period: float = 0.001
+
+    def validate(self) -> None:
+        for name in ("threshold", "rise_rate", "fall_rate", "period"):
+            require(finite_positive(getattr(self, name)), f"slip_adaptive.{name}",
+                    f"must be > 0, got {getattr(self, name)}")
+        require(finite_nonnegative(self.hold), "slip_adaptive.hold",
+                f"must be >= 0 s, got {self.hold}")
+        require(math.isfinite(self.max_ratio) and 1.0 <= self.max_ratio < 2.0,
+                "slip_adaptive.max_ratio", f"must be in [1, 2), got {self.max_ratio}")
 
 
 @dc.dataclass
@@ -392,6 +417,8 @@ class Scenario:
     perturbation: typing.Optional[PerturbationConfig] = None
     # In-hand reorientation targets (ReorientConfig); None: the grasp holds its orientation.
     reorient: typing.Optional[ReorientConfig] = None
+    # Slip-adaptive grasp force (SlipAdaptiveConfig); None: f_d stays controller.f_d.
+    slip_adaptive: typing.Optional[SlipAdaptiveConfig] = None
 
     def validate(self) -> None:
         """Raises ScenarioError ``<field>: <what is valid>`` for the first field that cannot be
@@ -422,6 +449,8 @@ class Scenario:
             self.perturbation.validate()
         if self.reorient is not None:
             self.reorient.validate()
+        if self.slip_adaptive is not None:
+            self.slip_adaptive.validate()
 
 
 def _validate_plant(p: MultibodyPlantConfig) -> None:

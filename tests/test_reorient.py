@@ -140,3 +140,58 @@ def test_bad_setpoint_fields_name_the_field():
     scenario.controller.rolling_setpoint = [2.0, 0.0]
     with pytest.raises(ScenarioError, match="controller.rolling_setpoint"):
         validate(scenario)
+
+
+@pytest.mark.slow
+def test_a_10_deg_target_settles_within_half_a_degree_without_slip():
+    """sim_cube, truth frames: one target [10, 0] deg from 3 s, judged from the plant's state
+    (about 45 s)."""
+    from pinch_drake.analysis.reorient import run_reorient, with_targets
+
+    scenario = with_targets(load_scenario("sim_cube"), [[10.0, 0.0]])
+    result = run_reorient(scenario, progress=False)
+    (target,) = result.report["targets"]
+    assert target["orientation_error_deg"] <= 0.5
+    assert target["settle_time_s"] is not None and target["settle_time_s"] <= 3.0
+    assert not target["slip_detected"]
+    assert abs(target["achieved_deg"][0] - 10.0) <= 0.5
+    assert result.report["f_d_history"][0][1] == result.report["f_d_history"][-1][1] == 4.0
+
+
+def test_the_hardware_controller_runs_the_same_outer_loop_and_adaptive_force():
+    """build_hardware_controller goes through diagram.add_controller_side: with reorient and
+    slip_adaptive, the outer loop reads the wire's contact frames and finger state and both feed
+    the same PinchController, whose torques leave through the hardware station's guards."""
+    from pydrake.lcm import DrakeLcm
+
+    from pinch_drake.hardware.config import HardwareConfig
+    from pinch_drake.hardware.controller import build_hardware_controller
+    from pinch_drake.rig import resolve
+    from pinch_drake.scenario import SlipAdaptiveConfig
+
+    scenario = load_scenario("sim_cube")
+    scenario.reorient = ReorientConfig()
+    scenario.slip_adaptive = SlipAdaptiveConfig()
+    diagram = build_hardware_controller(resolve(scenario), DrakeLcm("memq://"),
+                                        HardwareConfig()).diagram
+    names = {s.get_name() for s in diagram.GetSystems()}
+    assert {"orientation_controller", "slip_adaptive_force", "log.orientation_command",
+            "log.controller_command"} <= names
+    context = diagram.CreateDefaultContext()
+    controller = diagram.GetSubsystemByName("controller")
+    inner = controller.GetMyContextFromRoot(context)
+    for port in ("grasp_line", "rolling_setpoint", "f_d"):
+        assert controller.GetInputPort(port).HasValue(inner)
+
+
+def test_integral_correction_stops_at_its_limit():
+    """A measured axis that never follows (a frozen estimate): e* turns at most
+    max_correction_deg beyond the command."""
+    config = ReorientConfig(targets_deg=[[0.0, 10.0]], start=0.0, hold=30.0, rate_deg_s=1000.0,
+                            integral_gain=5.0, max_correction_deg=2.0)
+    outer, context = _outer(config)
+    Simulator(outer, context).AdvanceTo(2.0)
+    frame = grasp_frame(_t1t2(), HAND.tangent_reference)
+    turned = np.degrees(np.arccos(np.clip(
+        outer.GetOutputPort("grasp_line").Eval(context) @ frame[:, 0], -1, 1)))
+    assert turned == pytest.approx(12.0, abs=0.05)

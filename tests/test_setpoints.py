@@ -161,3 +161,32 @@ def test_grasp_line_term_turns_the_grasp_line_towards_e_star(controller, kin):
                        for u in np.eye(3)])
         np.testing.assert_allclose(delta, _at_contact(kin, q, frames, [-F, F]), atol=1e-7)
         assert controller.GetOutputPort("command").Eval(context)[6] == k
+
+
+@pytest.mark.slow
+def test_verify_passivity_passes_with_setpoints_on_the_reference_station():
+    """The appendix's check with phi* = 0.1, psi* = 0.05 rad: energy balance, dV/dt <= 0 and
+    condition 3 as psi - psi* = beta_psi, phi - phi* = beta_phi (about 60 s)."""
+    from pinch_drake.analysis.passivity import verify_passivity
+    from pinch_drake.scenario import load_scenario
+
+    scenario = load_scenario("sim_cube", ["controller.rolling_setpoint=[0.1, 0.05]"])
+    result = verify_passivity(scenario, "reference", 10.0, progress=False)
+    assert result.passed, result.reasons
+    assert result.report["rolling_setpoint"] == [0.1, 0.05]
+    phi1, phi2, psi1, psi2 = result.log.signals["rolling_angles"][:, -1]
+    # the cube's beta are 0: the grasp settled at the set-points, not at the paper's zero
+    assert phi2 - phi1 == pytest.approx(0.1, abs=2e-3)
+    assert psi1 - psi2 == pytest.approx(0.05, abs=2e-3)
+
+
+@pytest.mark.parametrize("port, value", [("f_d", [np.nan]), ("f_d", [0.0]),
+                                         ("rolling_setpoint", [np.inf, 0.0]),
+                                         ("grasp_line", [np.nan, 0.0, 1.0])])
+def test_a_bad_run_time_input_is_an_error_not_a_torque(controller, kin, port, value):
+    rng = np.random.default_rng(27)
+    q, v, frames, rolling = random_case(kin, rng)
+    context = make_context(controller, q, v, frames, rolling)
+    controller.GetInputPort(port).FixValue(context, value)
+    with pytest.raises(RuntimeError, match="non-finite set-point or f_d"):
+        controller.GetOutputPort("joint_torques").Eval(context)
