@@ -36,6 +36,7 @@ LEFT_OUT = {"--fifo-priority", "--cpu", "--meshcat", "--html", "--help", "--debu
 # Run lengths and the bus given to every command that has them when the case does not draw them, so that a
 # valid case runs for moments, not a scenario's own 30 s (the fuzz is of the input, not the run).
 ALWAYS = {"--duration": "0.02", "--settle": "0.02", "--trials": "1", "--samples": "3",
+          "--start": "0.01", "--hold": "0.01",
           "--lcm-url": "memq://", "--wait": "0.2"}  # and no LCM traffic leaves the process
 
 

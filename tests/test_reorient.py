@@ -195,3 +195,13 @@ def test_integral_correction_stops_at_its_limit():
     turned = np.degrees(np.arccos(np.clip(
         outer.GetOutputPort("grasp_line").Eval(context) @ frame[:, 0], -1, 1)))
     assert turned == pytest.approx(12.0, abs=0.05)
+
+
+def test_start_and_hold_set_the_run_length():
+    """--start / --hold (with_targets' start and hold) override the config's and fix the
+    scenario's duration: start + hold x targets."""
+    from pinch_drake.analysis.reorient import with_targets
+    from pinch_drake.scenario import load_scenario
+
+    out = with_targets(load_scenario("sim_cube"), [[0.0, 5.0], [5.0, 0.0]], start=0.5, hold=0.25)
+    assert (out.reorient.start, out.reorient.hold, out.duration) == (0.5, 0.25, 1.0)

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 
 from pinch_drake.command_line import (add_quiet_argument, add_scenario_argument, check_outputs,
-                                      load_scenario_argument, positive_number, positive_seconds,
-                                      progress_argument)
+                                      load_scenario_argument, nonnegative_number, positive_number,
+                                      positive_seconds, progress_argument)
 from pinch_drake.output import EXIT_FAILED, UserError, write_atomically, write_json
 
 
@@ -282,14 +282,16 @@ def cmd_reorient(args) -> int:
     scenario = load_scenario_argument(args)
     check_outputs(args, others={"html": (".html", ".htm")})
     targets = [_target(t) for t in args.targets] if args.targets else None
-    scenario = with_targets(scenario, targets, where=f"{scenario.name} with --targets")
+    scenario = with_targets(scenario, targets, where=f"{scenario.name} with --targets",
+                            start=args.start, hold=args.hold)
     meshcat = None
     if args.html:
         from pydrake.geometry import Meshcat, MeshcatParams
 
         meshcat = Meshcat(MeshcatParams(host="localhost"))
     try:
-        result = run_reorient(scenario, args.station, meshcat=meshcat)
+        result = run_reorient(scenario, args.station, meshcat=meshcat,
+                              progress=progress_argument(args))
     except SimulationError as e:
         print(f"FAIL: {scenario.name}: {e}; no results written", file=sys.stderr)
         return EXIT_FAILED
@@ -390,7 +392,14 @@ def add_commands(subparsers) -> None:
         "--targets", nargs="+", metavar="A,B",
         help="targets [deg] about the grasp frame's y and z axes, relative to the grasp's own "
              "orientation (default: 8 on a 20 deg circle, 45 deg apart)")
+    reorient.add_argument("--start", type=nonnegative_number, metavar="S",
+                          help="simulated seconds of grasping before the first target "
+                               "(default: the scenario's reorient.start, else 3)")
+    reorient.add_argument("--hold", type=positive_seconds, metavar="S",
+                          help="simulated seconds each target is held (default: the scenario's "
+                               "reorient.hold, else 3)")
     reorient.add_argument("--station", choices=("sim", "reference"), default="sim")
+    add_quiet_argument(reorient)
     reorient.add_argument("--json", metavar="FILE", help="write the per-target figures as JSON")
     reorient.add_argument("--plot", metavar="FILE",
                           help="plot commanded and achieved orientation and the grasp force")

@@ -28,13 +28,19 @@ SETTLED_DEG = {"truth": 0.5, "tactile": 2.0}
 FORCE_ERROR_REL = 0.02  # and the grasp force stays within this fraction of f_d
 
 
-def with_targets(scenario: Scenario, targets_deg=None, where: str = "reorient") -> Scenario:
+def with_targets(scenario: Scenario, targets_deg=None, where: str = "reorient",
+                 start: float | None = None, hold: float | None = None) -> Scenario:
     """The scenario with a ReorientConfig (its own, or the default) whose targets are
-    ``targets_deg`` (None: keep them), lasting until the last target's hold ends; validated."""
+    ``targets_deg``, starting at ``start`` [s] and holding each ``hold`` [s] (None: keep the
+    config's), lasting until the last target's hold ends; validated."""
     out = copy.deepcopy(scenario)
     out.reorient = copy.deepcopy(scenario.reorient) or ReorientConfig()
     if targets_deg is not None:
         out.reorient.targets_deg = [list(map(float, t)) for t in targets_deg]
+    if start is not None:
+        out.reorient.start = start
+    if hold is not None:
+        out.reorient.hold = hold
     r = out.reorient
     out.duration = r.start + r.hold * len(r.targets_deg)
     validate(out, where=where)
