@@ -247,3 +247,17 @@ def test_a_data_set_too_small_to_split_is_one_line(capfd):
     code = main(["tactile", "tune", "--samples", "1", "--trials", "1"])
     err = capfd.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1 and "at least 2" in err, err
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["tactile", "tune", "--samples", "3", "--trials", "1", "--json", "."], "--json"),
+    (["tactile", "evaluate", "--sensor", "1", "--samples", "3", "--plot", "fig.xyz"], "--plot"),
+    (["tactile", "train", "--sensor", "1", "--data", ".", "--out", "w.json"], "--out"),
+    (["tactile", "finetune", "--sensor", "1", "--data", ".", "--out", "no/such/w.pt"], "--out"),
+])
+def test_tactile_outputs_are_checked_before_any_work(argv, option):
+    """Fuzz finding: tune --json naming a folder failed after the trials (IsADirectoryError)."""
+    started = time.perf_counter()
+    one_line(argv, EXIT_USER_ERROR, option)
+    assert time.perf_counter() - started < 30
+

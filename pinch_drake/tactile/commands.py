@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from pinch_drake.command_line import seed, process_count
+from pinch_drake.command_line import check_outputs, process_count, seed
 from pinch_drake.output import UserError, cpu_name, write_atomically, write_json
 from pinch_drake.tactile.config import DEFAULT_TEST_SEED
 
@@ -120,15 +120,13 @@ def cmd_train(args) -> int:
     from pinch_drake.tactile.train import train
 
     sensor = _sensor(args.sensor)
+    check_outputs(args, json=None, others={"out": (".pt",)})
     config, trial = _net_config(args)
     _set_threads(args.threads)
     data = tactile_data.load(args.data)
     data.check_splittable()
     if data.sensor != sensor:
         raise UserError(f"--data: {args.data} holds sensor {data.sensor}'s presses, not {sensor}'s")
-    for option, path in (("--out", args.out), ("--plot", args.plot)):
-        if path and not Path(path).parent.is_dir():
-            raise UserError(f"{option}: folder {Path(path).parent} does not exist")
     model, history = train(data, config, args.seed, progress=sys.stderr.isatty())
     model.info = {
         "command": _command_line("train", args, ("sensor", "data", "out", "config", "params",
@@ -175,6 +173,7 @@ def cmd_finetune(args) -> int:
     from pinch_drake.tactile.train import train
 
     sensor = _sensor(args.sensor)
+    check_outputs(args, json=None, plot=None, others={"out": (".pt",)})
     for name in ("max_minutes", "max_epochs", "learning_rate"):
         _positive("--" + name.replace("_", "-"), getattr(args, name),
                   integer=name == "max_epochs")
@@ -234,6 +233,7 @@ def cmd_evaluate(args) -> int:
     from pinch_drake.tactile.render import RenderConfig
 
     sensor = _sensor(args.sensor)
+    check_outputs(args)
     _positive("--samples", args.samples, integer=True)
     model = load_model(sensor, args.weights)
     if args.data:
@@ -263,6 +263,7 @@ def cmd_tune(args) -> int:
     from pinch_drake.tactile import data as tactile_data
     from pinch_drake.tactile.tune import tune
 
+    check_outputs(args, plot=None)
     _positive("--trials", args.trials, integer=True)
     _positive("--minutes-per-trial", args.minutes_per_trial)
     _set_threads(args.threads)
