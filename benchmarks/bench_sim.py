@@ -407,6 +407,9 @@ def main(argv=None) -> int:
         per_scenario[name], closed = bench_scenario(scenario, args)
         per_scenario[name]["loadavg_1min_after"] = os.getloadavg()[0]
         _print_scenario(name, per_scenario[name], args.baseline)
+        if args.json:  # what is done so far, in case a long run is stopped
+            _write_json(args.json, {"partial": True, "overrides": args.set,
+                                    "duration_s": args.duration, "scenarios": per_scenario})
         first_closed = first_closed or closed
     first_name = names[0]
     first = per_scenario[first_name]
@@ -464,13 +467,17 @@ def main(argv=None) -> int:
           f"of {steps['samples']} samples; pooled p99 {pooled['p99']:.1f})")
     print(f"  load {load_before[0]:.1f} -> {load_after[0]:.1f}")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(result, f, indent=2)
-            f.write("\n")
+        _write_json(args.json, result)
     if args.profile > 0:
         print()
         print(profile_closed_loop(load_scenario(first_name, args.set), args.profile))
     return 0
+
+
+def _write_json(path: str, data: dict) -> None:
+    with open(path, "w") as f:
+        json.dump(data, f, indent=2)
+        f.write("\n")
 
 
 def _drake_version():
