@@ -54,7 +54,8 @@ def cmd_verify_passivity(args) -> int:
     from pinch_drake.analysis.plots import plot_passivity
 
     _write_results(args, result, _summary(result.report), plot_passivity)
-    return 0 if result.passed else EXIT_FAILED
+    return _verdict(f"{scenario.name} on the {args.station} station",
+                    [] if result.passed else result.report["reasons"] or ["FAIL"])
 
 
 def _write_results(args, result, summary: str, plot) -> None:
@@ -64,6 +65,16 @@ def _write_results(args, result, summary: str, plot) -> None:
         write_json(args.json, result.report)
     if args.plot:
         write_atomically(args.plot, lambda tmp: plot(result, tmp))
+
+
+def _verdict(what: str, reasons: list[str]) -> int:
+    """0, or EXIT_FAILED with the failed run's reason as the one line on stderr (the summary
+    above, on stdout, has them all)."""
+    if not reasons:
+        return 0
+    more = f" (and {len(reasons) - 1} more above)" if len(reasons) > 1 else ""
+    print(f"FAIL: {what}: {reasons[0]}{more}", file=sys.stderr)
+    return EXIT_FAILED
 
 
 def cmd_frame_error(args) -> int:
@@ -109,7 +120,8 @@ def cmd_frame_error(args) -> int:
         write_atomically(args.plot, lambda tmp: plot_equilibria(
             [results[0].log, results[1].log],
             ["without error", f"errors {args.errors_deg[0]:g}, {args.errors_deg[1]:g} deg"], tmp))
-    return 0 if passed else EXIT_FAILED
+    return _verdict(scenario.name, [] if passed else
+                    [reason for r in results for reason in r.report["reasons"]] or ["FAIL"])
 
 
 def _pulse(text: str):
@@ -195,10 +207,7 @@ def cmd_perturbation(args) -> int:
     from pinch_drake.analysis.perturbation import plot_perturbation
 
     _write_results(args, result, _perturbation_summary(result.report), plot_perturbation)
-    if not result.passed:
-        print(f"pinch-drake: {scenario.name}: {'; '.join(result.report['reasons'])}",
-              file=sys.stderr)
-    return 0 if result.passed else EXIT_FAILED
+    return _verdict(scenario.name, [] if result.passed else result.report["reasons"] or ["FAIL"])
 
 
 def _payload_summary(report: dict) -> str:
@@ -246,7 +255,9 @@ def cmd_payload(args) -> int:
     print(_payload_summary(result.report))
     if args.json:
         write_json(args.json, result.report)
-    return 0 if result.passed else EXIT_FAILED
+    return _verdict(scenario.name, [f"nothing held at f_d {r['f_d_N']:g} N"
+                                    for r in result.report["forces"]
+                                    if r["heaviest_held_kg"] is None])
 
 
 def _target(text: str) -> list[float]:
@@ -302,7 +313,7 @@ def cmd_reorient(args) -> int:
         html = meshcat.StaticHtml()
         write_atomically(args.html, lambda tmp: Path(tmp).write_text(html))
         print(f"Meshcat recording: {args.html}")
-    return 0 if result.passed else EXIT_FAILED
+    return _verdict(scenario.name, [] if result.passed else result.report["reasons"] or ["FAIL"])
 
 
 def add_commands(subparsers) -> None:
