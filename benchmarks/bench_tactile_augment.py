@@ -21,7 +21,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_tactile_shift as shift  # noqa: E402
-from pinch_drake.output import write_json  # noqa: E402
+from run_clock import RunClock  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     parser.add_argument("--zoom", type=float, default=None, help="Randomiser.zoom override")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    start, cpu_start, load_before = time.perf_counter(), time.process_time(), os.getloadavg()
+    clock = RunClock()
     shipped = load_model(args.sensor)
     data_config = shipped.info["data"]
     render = RenderConfig(**data_config["render"])
@@ -88,14 +88,7 @@ def main(argv=None) -> int:
         p, a = (figures["runs"][k]["conditions"][cname]["mae"] for k in ("plain", "augmented"))
         ratio[cname] = {k: p[k] / a[k] for k in p}
     figures["plain_over_augmented"] = ratio
-    figures["wall_s"] = time.perf_counter() - start
-    figures["cpu_s"] = time.process_time() - cpu_start
-    figures["load_average_before_after"] = [load_before[0], os.getloadavg()[0]]
-    print(f"wall {figures['wall_s']:.0f} s, CPU {figures['cpu_s']:.0f} s, load "
-          f"{load_before[0]:.1f} -> {os.getloadavg()[0]:.1f}")
-    if args.json:
-        write_json(args.json, figures)
-    return 0
+    return clock.finish(figures, args.json)
 
 
 if __name__ == "__main__":

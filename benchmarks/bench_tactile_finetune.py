@@ -24,7 +24,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from pinch_drake.output import write_json  # noqa: E402
+from run_clock import RunClock  # noqa: E402
 
 
 def _mae(model, data) -> dict:
@@ -57,7 +57,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    start, cpu_start, load_before = time.perf_counter(), time.process_time(), os.getloadavg()
+    clock = RunClock()
     shipped = load_model(args.sensor)
     render = RenderConfig(**shipped.info["data"]["render"])
     variant = TacTipRenderer(args.variant, render)
@@ -91,14 +91,7 @@ def main(argv=None) -> int:
                                       figures["after_over_own"].items())
           + f" (criterion <= 1.5: {'met' if figures['met_1.5x'] else 'NOT met'}); fine-tune "
           f"{len(history.val_loss)} epochs, {history.wall_time_s:.0f} s wall ({history.stopped})")
-    figures["wall_s"] = time.perf_counter() - start
-    figures["cpu_s"] = time.process_time() - cpu_start
-    figures["load_average_before_after"] = [load_before[0], os.getloadavg()[0]]
-    print(f"wall {figures['wall_s']:.0f} s, CPU {figures['cpu_s']:.0f} s, load "
-          f"{load_before[0]:.1f} -> {os.getloadavg()[0]:.1f}")
-    if args.json:
-        write_json(args.json, figures)
-    return 0
+    return clock.finish(figures, args.json)
 
 
 if __name__ == "__main__":

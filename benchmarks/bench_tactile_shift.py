@@ -30,13 +30,12 @@ import argparse
 import math
 import os
 import sys
-import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from pinch_drake.output import write_json  # noqa: E402
+from run_clock import RunClock  # noqa: E402
 
 PAPER_MAE = {"z_mm": 0.05, "roll_deg": 0.22, "pitch_deg": 0.18}
 LIGHT_DEPTH = 0.2e-3
@@ -130,7 +129,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     margin = TactileConfig().range_margin
-    start, cpu_start, load_before = time.perf_counter(), time.process_time(), os.getloadavg()
+    clock = RunClock()
     suite = conditions()
     if args.only:
         suite = {k: v for k, v in suite.items() if k in args.only or k == "clean"}
@@ -160,14 +159,7 @@ def main(argv=None) -> int:
                   f"{b['mae']['z_mm']:.4f} mm roll {b['mae']['roll_deg']:.3f} pitch "
                   f"{b['mae']['pitch_deg']:.3f} deg; network better by " + ", ".join(
                       f"{k} {b['mae'][k] / net[k]:.2f} x" for k in PAPER_MAE), flush=True)
-    figures["wall_s"] = time.perf_counter() - start
-    figures["cpu_s"] = time.process_time() - cpu_start
-    figures["load_average_before_after"] = [load_before[0], os.getloadavg()[0]]
-    print(f"wall {figures['wall_s']:.0f} s, CPU {figures['cpu_s']:.0f} s, load "
-          f"{load_before[0]:.1f} -> {os.getloadavg()[0]:.1f}")
-    if args.json:
-        write_json(args.json, figures)
-    return 0
+    return clock.finish(figures, args.json)
 
 
 if __name__ == "__main__":
