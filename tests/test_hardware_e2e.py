@@ -152,13 +152,16 @@ def test_fake_hand_and_controller_processes_reach_the_equilibrium(deployed, name
     controller = json.loads((out / "hardware.json").read_text())
     for key in ("rate_hz", "jitter_ms", "missed_deadlines", "safety_events"):
         assert key in controller
-    # The first decision holds on the statuses that waited for it, then commands follow; before
-    # the first command only safety holds (an overrun of the controller's own start-up on a
-    # loaded machine is one, and is counted).
+    # No command is obeyed from the statuses that waited for the controller: before its first
+    # command there are only decisions that send nothing (no_status) or hold (the status that
+    # waited is stale; contact frames not yet valid; an overrun of the controller's own start-up
+    # on a loaded machine), then commands follow. Which of them appear is the machine's timing.
     events = [e["reason"] for e in controller["safety_events"]]
-    assert events[0] == "stale_status" and "ok" in events, events[:5]
+    assert "ok" in events, events[:5]
     first_ok = events.index("ok")
-    assert first_ok < 10 and set(events[:first_ok]) <= {"stale_status", "overrun"}, events[:10]
+    assert 0 < first_ok < 10, events[:10]
+    assert set(events[:first_ok]) <= {"no_status", "stale_status", "no_contact_frames",
+                                      "overrun"}, events[:10]
     assert controller["status_counts"]["rejected"] == 0
     assert controller["scenario"] == DEPLOYMENTS[name].controller
     for side, loop in (("fake_hand", hand["loop"]), ("hardware", controller)):
