@@ -57,12 +57,17 @@ class Deployment:
     controller_seconds: float
     record: bool = False  # record the session, then replay it into a second controller
     rate: float = RATE  # --real-time-rate of both processes
+    lead_s: float = LEAD_S  # wall seconds the fake hand runs alone before the controller starts
 
 
 DEPLOYMENTS = {"cube": Deployment("sim_cube", "sim_cube", 8.0, 6.5, record=True),
                # A quarter of real time: the SMG's fake hand (three fingers, 10 N) is the
                # slower to step.
-               "smg": Deployment("sim_smg_cube", "hardware_smg", 8.0, 6.5, rate=0.25)}
+               # Its guard time (0.2 hand s) is 0.8 wall s at that rate: a 1 s lead let the
+               # controller start inside it on some runs (commands rejected, beta phi 0.92 deg
+               # at the end instead of 0.01-0.14); 3 s starts it after.
+               "smg": Deployment("sim_smg_cube", "hardware_smg", 8.0, 6.5, rate=0.25,
+                                 lead_s=3.0)}
 SMG_IN_PROCESS_SECONDS = 4.0  # sim_smg_cube settles in 2.9 s in process
 
 RECORD = """
@@ -103,7 +108,8 @@ def deployed(tmp_path_factory):
             d = DEPLOYMENTS[name]
             out = tmp_path_factory.mktemp(name)
             script = deploy_commands(d.hand, d.controller, d.hand_seconds, d.controller_seconds,
-                                     d.rate, LEAD_S, OPTIONS["fake_hand"], OPTIONS["hardware"])
+                                     d.rate, d.lead_s, OPTIONS["fake_hand"],
+                                     OPTIONS["hardware"])
             if d.record:
                 script = RECORD.format(lcm_bin=LCM_BIN, bin=BIN, deploy=script, **dc.asdict(d))
             run_in_namespace(script, out, timeout=120)
